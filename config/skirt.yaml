@@ -1,0 +1,82 @@
+# skirt_ros parameters, in the ROS 2 params-file format.
+#   node:   --ros-args --params-file config/skirt.yaml [-p key:=value]
+#   CLI:    skirt sim --config config/skirt.yaml [--set key=value]
+# "/**" holds what every node shares (engine geometry, pressure model); each
+# node's own section is merged over it, exactly as rcl does.
+# Sources: [T2] Kellaci et al. 2010, Table 2; [ours] our documented default
+# (see docs/MODEL_CHOICES.md for the reasoning behind each one).
+/**:
+  ros__parameters:
+    engine:
+      bore_m: 0.083                 # [T2] piston diameter D
+      crank_radius_m: 0.0418        # [T2] r
+      conrod_length_m: 0.133        # [T2] l
+      pin_offset_m: 0.001           # [T2] C_p, towards the thrust side
+      cg_offset_m: 0.002            # [T2] C_g
+      compression_ratio: 9.5        # [ours]
+      crankcase_pressure_pa: 101325.0   # [ours]
+      speed_rpm: 1000.0             # [T2] default engine speed for sim / virtual engine
+    pressure_model:                 # single-zone cylinder pressure, Wiebe heat release [ours]
+      intake_pressure_pa: 50000.0
+      intake_temperature_k: 320.0
+      polytropic_index: 1.33
+      combustion_start_deg: 350.0
+      combustion_duration_deg: 50.0
+      wiebe_a: 5.0
+      wiebe_m: 2.0
+      heat_release_j: 350.0
+skirt_solver:
+  ros__parameters:
+    piston:
+      skirt_length_m: 0.0338        # [T2] L
+      skirt_angle_deg: 37.5         # [T2] theta_s, half arc of each land
+      radial_clearance_m: 20.5e-6   # [T2] c
+      pin_to_skirt_top_m: 0.0125    # [T2] a
+      cg_to_skirt_top_m: 0.0015     # [T2] b
+      mass_kg: 0.295                # [T2] m_p
+      pin_mass_kg: 0.09             # [T2] m_a
+      rotary_inertia_kg_m2: 3.0e-4  # [ours] I_p
+      profile:
+        kind: parabola              # parabola | table
+        min_position_frac: 0.6      # [ours] minimum of the barrel at 60 % of L
+        rise_m: 15.0e-6             # [ours] rise at the farther skirt end
+        table_axial_position_m: [0.0]   # used when kind = table
+        table_profile_m: [0.0]
+    oil:
+      name: SAE-30                  # SAE-20 | SAE-30 | SAE-50 (config/oils.yaml) | custom
+      # used when name = custom: a datasheet oil, fitted to Vogel
+      density_kg_m3: 850.0
+      kinematic_viscosity_40c_cst: 100.0
+      kinematic_viscosity_100c_cst: 11.0
+    thermal:
+      liner_temperature_tdc_c: 150.0   # [ours] T_TDC, chosen so SAE-30 viscosity varies x2 TDC-BDC
+      liner_temperature_bdc_c: 116.5   # [ours] T_BDC
+    contact:
+      model: zhu_cheng              # zhu_cheng (P_c = 5.464e13 delta^1.0552) | general
+      wave_height_m: 3.5e-6         # [T2] Omega
+      wave_length_m: 2.0e-4         # [ours] L_w, general correlation only
+      composite_modulus_pa: 1.0e11  # [ours] E', general correlation only
+      boundary_friction_coefficient: 0.15   # [T2] C_f
+    grid:
+      n_circumferential: 20         # nodes per land, theta direction
+      n_axial: 30                   # nodes along the skirt
+    solver:
+      step_deg: 5.0                 # crank step of the published cadence
+      substeps: 1                   # solver sub-steps inside one step
+      max_iterations: 30
+      pressure_tolerance: 1.0e-4    # |dP_h/P_h|
+      eccentricity_tolerance: 1.0e-3    # |de/e|
+      periodic_tolerance: 1.0e-3    # cycle-to-cycle change of e, relative to c
+      max_cycles: 12
+    elastic:
+      enabled: false
+      youngs_modulus_pa: 7.0e10
+      poisson_ratio: 0.33
+      wall_thickness_m: 0.004
+      matrix_path: ""
+      rank: 0                       # 0 = dense compliance
+      cache_dir: ""
+virtual_engine:
+  ros__parameters:
+    resolution_deg: 1.0
+    rate_factor: 1.0
