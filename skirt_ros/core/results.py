@@ -1,0 +1,82 @@
+"""What one solver step and one engine cycle produce.
+
+These dataclasses are the only thing sinks (ROS publishers, MCAP, Rerun) take
+from the core. Field names equal those of skirt_msgs/SkirtState,
+skirt_msgs/FilmField and skirt_msgs/CycleSummary.
+"""
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass
+class StepResult:
+    """The skirt's lubrication state after one step: SkirtState scalars and FilmField arrays."""
+
+    cycle: int = 0
+    crank_angle_deg: float = 0.0
+    speed_rpm: float = 0.0
+    cylinder_pressure_pa: float = 0.0
+    piston_speed_m_s: float = 0.0
+    friction_force_n: float = 0.0
+    hydrodynamic_friction_force_n: float = 0.0
+    contact_friction_force_n: float = 0.0
+    power_loss_w: float = 0.0
+    moft_m: float = 0.0
+    max_hydrodynamic_pressure_pa: float = 0.0
+    max_contact_pressure_pa: float = 0.0
+    contact_load_n: float = 0.0
+    side_force_n: float = 0.0
+    eccentricity_top_m: float = 0.0
+    eccentricity_bottom_m: float = 0.0
+    tilt_rad: float = 0.0
+    oil_temperature_c: float = 0.0
+    viscosity_pa_s: float = 0.0
+    stribeck_number: float = 0.0
+    friction_coefficient: float = 0.0
+    cavitated_area_fraction: float = 0.0
+    solver_iterations: int = 0
+    solver_time_s: float = 0.0
+    converged: bool = True
+    # FilmField: grid coordinates and (n_axial, n_circumferential) fields.
+    axial_position_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    theta_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    film_thickness_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    hydrodynamic_pressure_pa: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    fill_fraction: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    contact_pressure_pa: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    elastic_deformation_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+
+
+FIELD_ARRAY_NAMES = (
+    "film_thickness_m",
+    "hydrodynamic_pressure_pa",
+    "fill_fraction",
+    "contact_pressure_pa",
+    "elastic_deformation_m",
+)
+STATE_SCALAR_NAMES = tuple(
+    f.name for f in fields(StepResult)
+    if f.name not in FIELD_ARRAY_NAMES + ("axial_position_m", "theta_rad")
+)
+
+
+@dataclass
+class CycleSummary:
+    """Figures of one completed 720 deg engine cycle; losses are positive."""
+
+    cycle: int = 0
+    speed_rpm: float = 0.0
+    fmep_pa: float = 0.0
+    friction_work_j: float = 0.0
+    mean_power_loss_w: float = 0.0
+    min_moft_m: float = 0.0
+    min_moft_crank_angle_deg: float = 0.0
+    max_hydrodynamic_pressure_pa: float = 0.0
+    max_contact_pressure_pa: float = 0.0
+    periodic_residual: float = float("nan")
+    periodic: bool = False
+
+
+CYCLE_SCALAR_NAMES = tuple(f.name for f in fields(CycleSummary))
