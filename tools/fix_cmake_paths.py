@@ -1,4 +1,5 @@
-"""Point the wheels' exported CMake targets at this interpreter's include dirs.
+"""
+Point the wheels' exported CMake targets at this interpreter's include dirs.
 
 The ros-jazzy-* message wheels were built with /opt/python/cp311-cp311; their
 share/*/cmake/*.cmake files name its Python and numpy include directories,
