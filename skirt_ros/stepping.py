@@ -1,0 +1,348 @@
+"""
+Crank-step scheduling for the live solver: pure logic, no ROS.
+
+`CrankStepper` turns crank-angle and cylinder-pressure samples into
+`StepRequest`s, one each time the crank angle reaches the next multiple of
+`step_deg` (wrapping at 720 deg). Its stamp is interpolated between the two
+crank samples that bracket the step angle, and its pressure between the two
+pressure samples that bracket that stamp; a step waits for its pressure, for
+at most `pressure_timeout_s` of crank-stream time.
+
+Bad input (the policy per case; each case counts under its reason):
+
+- ``non_finite``: NaN or inf angle, speed, pressure or stamp: sample dropped.
+- ``negative_pressure``: absolute pressure below 0 Pa: sample dropped.
+- ``angle_out_of_range``: angle outside [0, 720) deg: sample dropped.
+- ``zero_stamp``: header stamp 0: sample dropped.
+- ``stamp_out_of_order``: stamp not later than the previous accepted sample of
+  the same topic: sample dropped.
+- ``angle_backwards`` / ``angle_jump``: the angle went back, or forward by
+  more than `max_angle_jump_deg`: sample dropped. Two consecutive samples that
+  agree with each other but not with the last good one re-synchronize the
+  stepper (a restarted producer); steps across the gap are not made and count
+  as ``steps_skipped``.
+- ``speed_absurd``: speed (from the message, or derived from the angle rate
+  when the message says <= 0) outside [min_speed_rpm, max_speed_rpm]: the step
+  uses the last good speed, or is skipped when there is none.
+- ``pressure_timeout``: no pressure sample at or after the step's stamp within
+  `pressure_timeout_s`: the step uses the last good pressure, or is skipped
+  when no pressure ever arrived.
+"""
+
+from collections import Counter, deque
+from dataclasses import dataclass
+import math
+import threading
+
+FULL_CYCLE_DEG = 720.0
+REJECT_REASONS = (
+    'non_finite', 'negative_pressure', 'angle_out_of_range', 'zero_stamp',
+    'stamp_out_of_order', 'angle_backwards', 'angle_jump', 'speed_absurd',
+    'pressure_timeout',
+)
+_ANGLE_EPS_DEG = 1e-9
+
+
+@dataclass(frozen=True)
+class StepperConfig:
+    """Limits of the stepper; see the module docstring for their use."""
+
+    step_deg: float = 5.0
+    max_angle_jump_deg: float = 90.0
+    min_speed_rpm: float = 10.0
+    max_speed_rpm: float = 20000.0
+    pressure_timeout_s: float = 0.1
+    pressure_buffer_size: int = 4096
+
+    def __post_init__(self):
+        """Refuse limits the stepper cannot work with."""
+        steps = FULL_CYCLE_DEG / self.step_deg if self.step_deg > 0 else 0.0
+        if not (self.step_deg > 0 and abs(steps - round(steps)) < 1e-9):
+            raise ValueError(f'step_deg = {self.step_deg}: must divide 720 deg')
+        if not 0 < self.max_angle_jump_deg < FULL_CYCLE_DEG / 2:
+            raise ValueError(
+                f'max_angle_jump_deg = {self.max_angle_jump_deg}: must be in (0, 360)')
+        if not 0 < self.min_speed_rpm < self.max_speed_rpm:
+            raise ValueError('speed limits: need 0 < min_speed_rpm < max_speed_rpm')
+        if not self.pressure_timeout_s > 0:
+            raise ValueError(f'pressure_timeout_s = {self.pressure_timeout_s}: must be > 0')
+        if self.pressure_buffer_size < 2:
+            raise ValueError('pressure_buffer_size: must be >= 2')
+
+    @property
+    def steps_per_cycle(self):
+        """Solver steps in one 720 deg cycle."""
+        return int(round(FULL_CYCLE_DEG / self.step_deg))
+
+
+@dataclass(frozen=True)
+class StepRequest:
+    """One solver step: the inputs of `Simulation.step` and the crank step's stamp."""
+
+    step_index: int
+    crank_angle_deg: float
+    stamp_ns: int
+    speed_rpm: float
+    cylinder_pressure_pa: float
+    speed_source: str = 'message'
+    pressure_source: str = 'measured'
+
+
+@dataclass(frozen=True)
+class _Crank:
+    stamp_ns: int
+    unwrapped_deg: float
+    speed_rpm: float
+
+
+class CrankStepper:
+    """Schedules solver steps from crank-angle and pressure samples (not thread-safe)."""
+
+    def __init__(self, config=None):
+        """Start with no sample seen."""
+        self.config = config or StepperConfig()
+        self.received = Counter()
+        self.rejected = Counter()
+        self.steps_made = 0
+        self.steps_skipped = 0
+        self.resyncs = 0
+        self._last = None
+        self._candidate = None
+        self._last_step = None
+        self._waiting = deque()
+        self._pressure = deque()
+        self._last_pressure_stamp_ns = 0
+        self._last_good_pressure_pa = None
+        self._last_good_speed_rpm = None
+
+    # -- crank angle -------------------------------------------------------
+
+    def add_crank(self, stamp_ns, angle_deg, speed_rpm):
+        """Take one crank sample; return the steps now ready, in order."""
+        self.received['crank'] += 1
+        if not (math.isfinite(angle_deg) and math.isfinite(speed_rpm)):
+            return self._reject('non_finite')
+        if not 0.0 <= angle_deg < FULL_CYCLE_DEG:
+            return self._reject('angle_out_of_range')
+        if stamp_ns <= 0:
+            return self._reject('zero_stamp')
+        if self._last is None:
+            self._start(_Crank(stamp_ns, angle_deg, speed_rpm))
+            return self._release(stamp_ns)
+        reason, sample = self._follow(self._last, stamp_ns, angle_deg, speed_rpm)
+        if reason is None:
+            self._candidate = None
+            self._schedule(self._last, sample)
+            self._last = sample
+        elif not self._resync(stamp_ns, angle_deg, speed_rpm):
+            self._candidate = (stamp_ns, angle_deg, speed_rpm)
+            return self._reject(reason)
+        return self._release(stamp_ns)
+
+    def _reject(self, reason):
+        self.rejected[reason] += 1
+        return []
+
+    def _follow(self, last, stamp_ns, angle_deg, speed_rpm):
+        """Place a sample after `last`: (None, sample) when it follows, else (reason, None)."""
+        if stamp_ns <= last.stamp_ns:
+            return 'stamp_out_of_order', None
+        delta = (angle_deg - last.unwrapped_deg) % FULL_CYCLE_DEG
+        if delta > self.config.max_angle_jump_deg:
+            backwards = delta >= FULL_CYCLE_DEG / 2
+            return ('angle_backwards' if backwards else 'angle_jump'), None
+        return None, _Crank(stamp_ns, last.unwrapped_deg + delta, speed_rpm)
+
+    def _resync(self, stamp_ns, angle_deg, speed_rpm):
+        """Restart at the last rejected sample when this one follows it."""
+        if self._candidate is None:
+            return False
+        c_stamp, c_angle, c_speed = self._candidate
+        reason, _ = self._follow(_Crank(c_stamp, c_angle, c_speed), stamp_ns, angle_deg,
+                                 speed_rpm)
+        if reason is not None:
+            return False
+        self._candidate = None
+        self.resyncs += 1
+        old_deg = self._last.unwrapped_deg
+        start_deg = old_deg + ((c_angle - old_deg) % FULL_CYCLE_DEG or FULL_CYCLE_DEG)
+        step = self.config.step_deg
+        first_k = math.ceil(start_deg / step - _ANGLE_EPS_DEG)
+        self.steps_skipped += max(0, first_k - 1 - math.floor(old_deg / step + _ANGLE_EPS_DEG))
+        self._start(_Crank(c_stamp, start_deg, c_speed))
+        _, sample = self._follow(self._last, stamp_ns, angle_deg, speed_rpm)
+        self._schedule(self._last, sample)
+        self._last = sample
+        return True
+
+    def _start(self, sample):
+        """First sample, or a re-synchronization: steps resume from here."""
+        self._last = sample
+        self._last_step = None
+        k = math.ceil(sample.unwrapped_deg / self.config.step_deg - _ANGLE_EPS_DEG)
+        if abs(k * self.config.step_deg - sample.unwrapped_deg) <= _ANGLE_EPS_DEG:
+            self._emit(k, sample.stamp_ns, sample.speed_rpm, None)
+
+    def _schedule(self, before, after):
+        """Queue the steps at multiples of step_deg in (before, after]."""
+        step = self.config.step_deg
+        span_deg = after.unwrapped_deg - before.unwrapped_deg
+        k = math.floor(before.unwrapped_deg / step + _ANGLE_EPS_DEG) + 1
+        while k * step <= after.unwrapped_deg + _ANGLE_EPS_DEG:
+            frac = min(1.0, (k * step - before.unwrapped_deg) / span_deg)
+            stamp = before.stamp_ns + round(frac * (after.stamp_ns - before.stamp_ns))
+            if before.speed_rpm > 0 and after.speed_rpm > 0:
+                speed = before.speed_rpm + frac * (after.speed_rpm - before.speed_rpm)
+            else:
+                speed = after.speed_rpm
+            rate = span_deg / ((after.stamp_ns - before.stamp_ns) * 1e-9) / 6.0
+            self._emit(k, stamp, speed, rate)
+            k += 1
+
+    def _emit(self, k, stamp_ns, speed_rpm, bracket_rate_rpm):
+        """Queue step k unless no usable speed is known."""
+        speed, source = self._speed(k, stamp_ns, speed_rpm, bracket_rate_rpm)
+        self._last_step = (k, stamp_ns)
+        if speed is None:
+            self.steps_skipped += 1
+            return
+        angle = (k % self.config.steps_per_cycle) * self.config.step_deg
+        self._waiting.append((k, angle, stamp_ns, speed, source))
+
+    def _speed(self, k, stamp_ns, speed_rpm, bracket_rate_rpm):
+        """Pick the message's speed, else the angle rate; the last good one when absurd."""
+        if speed_rpm > 0:
+            speed, source = speed_rpm, 'message'
+        elif self._last_step is not None and self._last_step[0] == k - 1:
+            dt_s = (stamp_ns - self._last_step[1]) * 1e-9
+            speed = self.config.step_deg / dt_s / 6.0 if dt_s > 0 else math.inf
+            source = 'derived'
+        else:
+            speed, source = bracket_rate_rpm, 'derived'
+        cfg = self.config
+        if speed is not None:
+            if cfg.min_speed_rpm <= speed <= cfg.max_speed_rpm:
+                self._last_good_speed_rpm = speed
+                return speed, source
+            self.rejected['speed_absurd'] += 1
+        if self._last_good_speed_rpm is None:
+            return None, source
+        return self._last_good_speed_rpm, 'last_good'
+
+    # -- cylinder pressure -------------------------------------------------
+
+    def add_pressure(self, stamp_ns, pressure_pa):
+        """Take one pressure sample; return the steps now ready, in order."""
+        self.received['pressure'] += 1
+        if not math.isfinite(pressure_pa):
+            reason = 'non_finite'
+        elif pressure_pa < 0.0:
+            reason = 'negative_pressure'
+        elif stamp_ns <= 0:
+            reason = 'zero_stamp'
+        elif stamp_ns <= self._last_pressure_stamp_ns:
+            reason = 'stamp_out_of_order'
+        else:
+            reason = None
+        if reason:
+            self.rejected[reason] += 1
+            return []
+        self._last_pressure_stamp_ns = stamp_ns
+        self._last_good_pressure_pa = pressure_pa
+        self._pressure.append((stamp_ns, pressure_pa))
+        while len(self._pressure) > self.config.pressure_buffer_size:
+            self._pressure.popleft()
+        return self._release(None)
+
+    def _pressure_at(self, stamp_ns):
+        """Pressure interpolated at stamp_ns, or None when no later sample is there yet."""
+        buf = self._pressure
+        if not buf or buf[-1][0] < stamp_ns:
+            return None
+        while len(buf) >= 2 and buf[1][0] <= stamp_ns:
+            buf.popleft()
+        t0, p0 = buf[0]
+        if t0 >= stamp_ns or len(buf) == 1:
+            return p0
+        t1, p1 = buf[1]
+        return p0 + (p1 - p0) * ((stamp_ns - t0) / (t1 - t0))
+
+    def _release(self, crank_stamp_ns):
+        """Pop the waiting steps whose pressure is known or has timed out."""
+        ready = []
+        timeout_ns = self.config.pressure_timeout_s * 1e9
+        while self._waiting:
+            k, angle, stamp, speed, speed_source = self._waiting[0]
+            pressure = self._pressure_at(stamp)
+            source = 'measured'
+            if pressure is None:
+                if crank_stamp_ns is None or crank_stamp_ns - stamp <= timeout_ns:
+                    break
+                self.rejected['pressure_timeout'] += 1
+                pressure, source = self._last_good_pressure_pa, 'last_good'
+            self._waiting.popleft()
+            if pressure is None:
+                self.steps_skipped += 1
+                continue
+            self.steps_made += 1
+            ready.append(StepRequest(k, angle, stamp, speed, pressure, speed_source, source))
+        return ready
+
+    @property
+    def waiting_steps(self):
+        """Count the steps scheduled but still waiting for their pressure."""
+        return len(self._waiting)
+
+    @property
+    def last_crank_stamp_ns(self):
+        """Stamp of the last accepted crank sample (0 before the first)."""
+        return self._last.stamp_ns if self._last else 0
+
+
+class StepQueue:
+    """
+    Bounded, thread-safe queue of steps for the solver worker.
+
+    When the solver falls behind and the queue is full, the oldest queued step
+    is dropped: the solver steps over it (a longer step) and `steps_dropped`
+    counts it, so the lag stays below `maxsize` steps and memory is bounded.
+    """
+
+    def __init__(self, maxsize):
+        """Create an empty queue of at most maxsize steps."""
+        if maxsize < 1:
+            raise ValueError(f'step queue size = {maxsize}: must be >= 1')
+        self.maxsize = maxsize
+        self.steps_dropped = 0
+        self._items = deque()
+        self._cond = threading.Condition()
+        self._closed = False
+
+    def put(self, item):
+        """Append item, dropping the oldest one when full."""
+        with self._cond:
+            if len(self._items) >= self.maxsize:
+                self._items.popleft()
+                self.steps_dropped += 1
+            self._items.append(item)
+            self._cond.notify()
+
+    def get(self, timeout_s=None):
+        """Pop the oldest item; None after close() or on timeout."""
+        with self._cond:
+            if not self._items and not self._closed:
+                self._cond.wait(timeout_s)
+            if not self._items:
+                return None
+            return self._items.popleft()
+
+    def close(self):
+        """Wake the consumer; get() returns None once the queue is empty."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def __len__(self):
+        """Count the steps queued now."""
+        with self._cond:
+            return len(self._items)

@@ -1,0 +1,234 @@
+"""Crank-step scheduling: step angles, stamps, pressure pairing, speed and bad input."""
+
+import math
+
+import pytest
+
+from skirt_ros.stepping import CrankStepper, StepperConfig, StepQueue
+
+T0_NS = 1_000_000_000
+RPM = 1000.0
+DT_PER_DEG_NS = 1e9 / (6.0 * RPM)  # 166666.67 ns per degree at 1000 rpm
+
+
+def stamp(deg_travelled):
+    """Stamp of a sample deg_travelled degrees after the start."""
+    return T0_NS + round(deg_travelled * DT_PER_DEG_NS)
+
+
+def run(stepper, start_deg, n, res_deg=1.0, speed=RPM, pressure=lambda t: 1e5 + t * 1e-6):
+    """Feed pressure then crank samples; return all steps made."""
+    steps = []
+    for i in range(n):
+        t = stamp(i * res_deg)
+        steps += stepper.add_pressure(t, pressure(t))
+        steps += stepper.add_crank(t, (start_deg + i * res_deg) % 720.0, speed)
+    return steps
+
+
+def test_one_cycle_from_zero_gives_144_steps_at_multiples_of_5_deg():
+    steps = run(CrankStepper(), 0.0, 721)
+    assert len(steps) == 145
+    assert [s.crank_angle_deg for s in steps[:144]] == [5.0 * k for k in range(144)]
+    assert steps[144].crank_angle_deg == 0.0
+    assert [s.step_index for s in steps] == list(range(145))
+    # a step on a sample takes that sample's stamp exactly
+    assert all(s.stamp_ns == stamp(5 * s.step_index) for s in steps)
+
+
+def test_mid_cycle_start_wraps_at_720_and_keeps_counting():
+    steps = run(CrankStepper(), 263.0, 2 * 720)
+    assert steps[0].crank_angle_deg == 265.0
+    angles = [s.crank_angle_deg for s in steps]
+    i_wrap = angles.index(0.0)
+    assert angles[i_wrap - 1] == 715.0
+    assert steps[i_wrap].step_index == 144
+    assert len(steps) == 288
+
+
+def test_stamp_is_interpolated_between_bracketing_samples():
+    # 3 deg resolution: 5 deg lies 2/3 of the way from 3 to 6 deg
+    steps = run(CrankStepper(), 0.0, 10, res_deg=3.0)
+    by_angle = {s.crank_angle_deg: s for s in steps}
+    assert by_angle[5.0].stamp_ns == stamp(5.0)
+    assert by_angle[10.0].stamp_ns == stamp(10.0)
+    assert by_angle[25.0].stamp_ns == stamp(25.0)
+
+
+def test_several_steps_between_two_messages():
+    # 17 deg resolution: each sample passes 3 or 4 step angles
+    steps = run(CrankStepper(), 0.0, 30, res_deg=17.0)
+    assert [s.step_index for s in steps] == list(range(len(steps)))
+    assert len(steps) == math.floor(29 * 17 / 5) + 1
+    for s in steps:
+        assert abs(s.stamp_ns - stamp(5 * s.step_index)) <= 1
+
+
+def test_pressure_is_interpolated_to_the_step_stamp_whichever_arrives_first():
+    def p_of(t):
+        return 2e5 + 3.0 * (t - T0_NS)
+
+    # crank first, pressure later, and at other stamps (every 0.7 deg)
+    st = CrankStepper()
+    steps = []
+    for i in range(100):
+        steps += st.add_crank(stamp(i), float(i), RPM)
+    assert steps == [] and st.waiting_steps == 20  # no pressure yet: steps wait
+    for j in range(200):
+        t = stamp(0.7 * j)
+        steps += st.add_pressure(t, p_of(t))
+    assert len(steps) == 20  # steps 0..95 deg
+    for s in steps:
+        assert s.cylinder_pressure_pa == pytest.approx(p_of(s.stamp_ns), rel=1e-12)
+        assert s.pressure_source == 'measured'
+
+
+def test_first_sample_waits_for_its_pressure():
+    st = CrankStepper()
+    assert st.add_crank(stamp(0), 0.0, RPM) == []
+    assert st.waiting_steps == 1
+    (s,) = st.add_pressure(stamp(0), 1.5e5)
+    assert (s.crank_angle_deg, s.cylinder_pressure_pa) == (0.0, 1.5e5)
+
+
+def test_speed_is_derived_from_the_angle_rate_when_unknown():
+    steps = run(CrankStepper(), 0.0, 200, speed=0.0)
+    assert steps[0].step_index == 1  # no rate at the first sample: step 0 skipped
+    for s in steps:
+        assert s.speed_source == 'derived'
+        assert s.speed_rpm == pytest.approx(RPM, rel=1e-6)
+
+
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -1.0, 720.0, 1000.0])
+def test_bad_angle_is_dropped_and_counted(bad):
+    st = CrankStepper()
+    run(st, 0.0, 50)
+    assert st.add_crank(stamp(50), bad, RPM) == []
+    reason = 'non_finite' if not math.isfinite(bad) else 'angle_out_of_range'
+    assert st.rejected == {reason: 1}
+    st.add_pressure(stamp(60), 1e5)
+    more = [s for i in range(51, 60) for s in st.add_crank(stamp(i), float(i), RPM)]
+    # the step at 50 deg is made from the good neighbours 49 and 51 deg
+    assert [s.crank_angle_deg for s in more] == [50.0, 55.0]
+    assert abs(more[0].stamp_ns - stamp(50)) <= 1
+
+
+@pytest.mark.parametrize('bad, reason', [
+    (math.nan, 'non_finite'), (-math.inf, 'non_finite'), (-5.0, 'negative_pressure')])
+def test_bad_pressure_is_dropped_and_interpolation_uses_good_neighbours(bad, reason):
+    st = CrankStepper()
+    st.add_pressure(stamp(0), 1e5)
+    assert st.add_pressure(stamp(2), bad) == []
+    st.add_pressure(stamp(10), 2e5)
+    steps = [s for i in range(11) for s in st.add_crank(stamp(i), float(i), RPM)]
+    assert [s.cylinder_pressure_pa for s in steps] == pytest.approx([1e5, 1.5e5, 2e5], rel=1e-6)
+    assert st.rejected == {reason: 1}
+
+
+def test_zero_and_out_of_order_stamps_are_dropped():
+    st = CrankStepper()
+    run(st, 0.0, 20)
+    assert st.add_crank(0, 20.0, RPM) == []
+    assert st.add_crank(stamp(10), 20.0, RPM) == []
+    assert st.add_pressure(0, 1e5) == []
+    assert st.add_pressure(stamp(3), 1e5) == []
+    assert st.rejected == {'zero_stamp': 2, 'stamp_out_of_order': 2}
+    assert st.add_pressure(stamp(20), 1e5) == []
+    assert [s.crank_angle_deg for s in st.add_crank(stamp(20), 20.0, RPM)] == [20.0]
+
+
+def test_single_backwards_or_jumping_sample_is_dropped_without_steps():
+    st = CrankStepper()
+    steps = run(st, 0.0, 30)
+    n = len(steps)
+    assert st.add_crank(stamp(30), 3.0, RPM) == []      # backwards
+    assert st.add_crank(stamp(30.5), 200.0, RPM) == []  # jump of 171 deg
+    st.add_pressure(stamp(31), 1e5)
+    assert [s.crank_angle_deg for s in st.add_crank(stamp(31), 31.0, RPM)] == [30.0]
+    assert st.rejected == {'angle_backwards': 1, 'angle_jump': 1}
+    assert st.resyncs == 0 and st.steps_made == n + 1
+
+
+def test_restarted_producer_resynchronizes_and_counts_skipped_steps():
+    st = CrankStepper()
+    run(st, 0.0, 401)  # last good sample at 400 deg, last step at 400
+    made = st.steps_made
+    steps = []
+    for i in range(20):  # producer restarts at 100 deg
+        t = stamp(401 + i)
+        st.add_pressure(t, 1e5)
+        steps += st.add_crank(t, 100.0 + i, RPM)
+    assert st.rejected == {'angle_backwards': 1}
+    assert st.resyncs == 1
+    # no step across the gap: 405..715 and 0..95 deg of the next cycle are skipped
+    assert st.steps_skipped == (720 - 405) // 5 + 100 // 5
+    assert [s.crank_angle_deg for s in steps] == [100.0, 105.0, 110.0, 115.0]
+    assert steps[0].step_index == 144 + 20
+    assert st.steps_made == made + 4
+
+
+def test_absurd_speed_uses_the_last_good_speed():
+    st = CrankStepper()
+    run(st, 0.0, 10)
+    steps = []
+    for i in range(10, 20):
+        st.add_pressure(stamp(i), 1e5)
+        steps += st.add_crank(stamp(i), float(i), 1e6)
+    assert [s.speed_source for s in steps] == ['last_good', 'last_good']
+    assert [s.speed_rpm for s in steps] == [RPM, RPM]
+    assert st.rejected['speed_absurd'] == 2
+
+
+def test_absurd_speed_with_no_good_speed_yet_skips_the_step():
+    # derived over 1 deg in 1 ns: absurd
+    st2 = CrankStepper()
+    st2.add_pressure(1, 1e5)
+    st2.add_pressure(10, 1e5)
+    st2.add_crank(1, 4.0, 0.0)
+    assert st2.add_crank(2, 5.0, 0.0) == []
+    assert st2.rejected == {'speed_absurd': 1} and st2.steps_skipped == 1
+
+
+def test_missing_pressure_times_out_and_uses_the_last_good_value():
+    cfg = StepperConfig(pressure_timeout_s=0.01)  # 60 deg at 1000 rpm
+    st = CrankStepper(cfg)
+    steps = run(st, 0.0, 11)  # pressure up to 10 deg
+    last_p = steps[-1].cylinder_pressure_pa
+    for i in range(11, 102):  # crank only
+        steps += st.add_crank(stamp(i), float(i), RPM)
+    late = steps[3:]
+    # steps at 15..40 deg are more than 10 ms behind the crank at 100 deg
+    assert [s.crank_angle_deg for s in late] == [15.0, 20.0, 25.0, 30.0, 35.0, 40.0]
+    assert all(s.pressure_source == 'last_good' and s.cylinder_pressure_pa == last_p
+               for s in late)
+    assert st.rejected == {'pressure_timeout': 6}
+    assert st.waiting_steps == 12  # 45..100 deg: not timed out yet
+
+
+def test_pressure_buffer_and_waiting_steps_stay_bounded():
+    cfg = StepperConfig(pressure_buffer_size=64)
+    st = CrankStepper(cfg)
+    for i in range(10_000):
+        st.add_pressure(stamp(i), 1e5)
+    assert len(st._pressure) == 64
+    for i in range(10_000):
+        st.add_crank(stamp(20_000 + i), float(i % 720), RPM)
+    assert st.waiting_steps <= cfg.pressure_timeout_s * 6 * RPM / 5 + 1
+
+
+@pytest.mark.parametrize('kwargs', [
+    {'step_deg': 7.0}, {'step_deg': 0.0}, {'max_angle_jump_deg': 400.0},
+    {'min_speed_rpm': 0.0}, {'pressure_timeout_s': 0.0}])
+def test_bad_limits_are_refused_with_the_name(kwargs):
+    with pytest.raises(ValueError, match=next(iter(kwargs)).split('_')[0]):
+        StepperConfig(**kwargs)
+
+
+def test_step_queue_drops_the_oldest_when_full():
+    q = StepQueue(3)
+    for i in range(5):
+        q.put(i)
+    assert len(q) == 3 and q.steps_dropped == 2
+    assert [q.get(0), q.get(0), q.get(0), q.get(0)] == [2, 3, 4, None]
+    q.close()
+    assert q.get(None) is None
