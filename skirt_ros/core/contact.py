@@ -82,7 +82,7 @@ class GeneralWavinessContact:
         self._slope_cap = 1.0 / float(_ddelta_dx(self._x_cap, self.wave_height_m))
 
     def solve_x_m(self, delta_m):
-        """x [m] with delta(x) = delta, for 0 <= delta <= the branch maximum (vectorised)."""
+        """Return x [m] with delta(x) = delta, 0 <= delta <= the branch maximum (vectorised)."""
         delta = np.asarray(delta_m, dtype=float)
         x = np.zeros_like(delta)
         positive = delta > 0.0
@@ -110,9 +110,8 @@ class GeneralWavinessContact:
         delta = _delta_m(h_m, self.wave_height_m)
         capped = delta > self._delta_cap
         x = self.solve_x_m(np.minimum(delta, self._delta_cap))
-        with np.errstate(divide='ignore'):
-            dx_ddelta = np.where(x > 0.0, 1.0 / _ddelta_dx(np.where(x > 0.0, x, 1.0),
-                                                            self.wave_height_m), 0.0)
+        x_safe = np.where(x > 0.0, x, self.wave_height_m)
+        dx_ddelta = np.where(x > 0.0, 1.0 / _ddelta_dx(x_safe, self.wave_height_m), 0.0)
         x = np.where(capped, self._x_cap + self._slope_cap * (delta - self._delta_cap), x)
         dx_ddelta = np.where(capped, self._slope_cap, dx_ddelta)
         return self.stiffness_pa_m * x, -self.stiffness_pa_m * dx_ddelta
