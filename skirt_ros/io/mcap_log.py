@@ -120,7 +120,8 @@ class McapFileWriter:
         self.chunk_indexes = []
         self.metadata_indexes = []
         self.channel_counts = {}
-        self.message_count = 0
+        self.message_count = 0       # messages added
+        self.messages_on_disk = 0    # messages in chunks written to the file
         self.start_time = None
         self.end_time = None
         self._new_chunk()
@@ -219,6 +220,7 @@ class McapFileWriter:
             body = b''.join(_u64(t) + _u64(o) for t, o in entries)
             indexes += _record(OP_MESSAGE_INDEX, _u16(cid) + _bytes(body))
         self._append(chunk + indexes)
+        self.messages_on_disk += sum(len(v) for v in self._chunk_index.values())
         offset_map = b''.join(_u16(c) + _u64(o) for c, o in sorted(offsets.items()))
         self.chunk_indexes.append(_record(OP_CHUNK_INDEX, (
             _u64(t0) + _u64(t1) + _u64(start) + _u64(len(chunk)) + _bytes(offset_map)
@@ -297,7 +299,6 @@ class McapLogger:
             raise ValueError(f'queue_size = {queue_size}: must be > 0')
         self.path = os.fspath(path)
         self.flush_interval_s = float(flush_interval_s)
-        self.messages_written = 0
         self._dropped_caller = 0    # each counter has one writing thread
         self._dropped_writer = 0
         self.error = None
@@ -318,6 +319,11 @@ class McapLogger:
     def ok(self):
         """True while the log is being written without error."""
         return self.error is None and not self._closed
+
+    @property
+    def messages_written(self):
+        """Messages in chunks already written to the file."""
+        return self._writer.messages_on_disk if self._writer else 0
 
     @property
     def messages_dropped(self):
@@ -413,9 +419,8 @@ class McapLogger:
                     _, topic, log_ns, pub_ns, data = item
                     if self._writer is not None and self.error is None:
                         seq = sequences[topic] = sequences.get(topic, 0) + 1
-                        self._writer.add_message(channels[topic], seq, log_ns, pub_ns, data)
                         self._topics[topic][3] += 1
-                        self.messages_written += 1
+                        self._writer.add_message(channels[topic], seq, log_ns, pub_ns, data)
                     else:
                         self._dropped_writer += 1
                 elif item[0] == 'register':
@@ -438,6 +443,8 @@ class McapLogger:
             except OSError as exc:
                 self.error = (f'MCAP log {self.path}: write failed: {exc.strerror or exc}; '
                               f'logging stopped, the file holds what was written before')
+                # The open chunk (and the message that overflowed it) is lost.
+                self._dropped_writer += self._writer.message_count - self._writer.messages_on_disk
                 self._writer.abandon()
                 if item is not None and item[0] == 'close':
                     return

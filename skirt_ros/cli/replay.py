@@ -1,0 +1,155 @@
+"""Publish the recorded input topics of an MCAP log with their original timing.
+
+Reads our logs and `ros2 bag record -s mcap` logs (a .mcap file or a bag directory).
+Messages go out as recorded (CDR bytes, original header stamps), at log-time
+intervals divided by --rate, with the QoS each topic was recorded with.
+"""
+
+import time
+
+from skirt_ros.io import mcap_read
+
+DEFAULT_TOPICS = ('/engine/crank_angle', '/engine/cylinder_pressure')
+NS_PER_S = 1_000_000_000
+_SLEEP_SLICE_S = 0.05
+
+
+def add_arguments(parser):
+    """Add the replay options to an argparse parser."""
+    parser.add_argument('log', help='MCAP file or rosbag2 directory')
+    parser.add_argument('--rate', type=float, default=1.0,
+                        help='playback speed factor (2 = twice as fast) [default 1]')
+    parser.add_argument('--loop', action='store_true', help='start over at the end')
+    parser.add_argument('--remap', action='append', default=[], metavar='/FROM:=/TO',
+                        help='publish topic /FROM as /TO (repeatable)')
+    parser.add_argument('--start', type=float, default=0.0, metavar='S',
+                        help='skip the first S seconds of the log')
+    parser.add_argument('--duration', type=float, default=None, metavar='S',
+                        help='play only S seconds of the log (after --start)')
+    parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS),
+                        help='recorded topics to publish [default: the engine inputs]')
+    parser.add_argument('--wait-subscribers', type=float, default=2.0, metavar='S',
+                        help='wait up to S seconds for a subscriber on every topic')
+
+
+def parse_remaps(items):
+    """['/a:=/b', ...] -> {'/a': '/b'}; ValueError on a malformed item."""
+    remaps = {}
+    for item in items:
+        src, sep, dst = item.partition(':=')
+        if not sep or not src.startswith('/') or not dst.startswith('/'):
+            raise ValueError(f'--remap {item!r}: expected /from:=/to')
+        remaps[src] = dst
+    return remaps
+
+
+def qos_from_record(profiles):
+    """rclpy QoSProfile for replaying a topic recorded with these offered profiles."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    reliability, durability, depth = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10
+    if profiles:
+        p = profiles[0]
+        rel, dur = str(p.get('reliability', '')).lower(), str(p.get('durability', '')).lower()
+        if rel in ('best_effort', '2'):
+            reliability = ReliabilityPolicy.BEST_EFFORT
+        if dur in ('transient_local', '1'):
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+        if int(p.get('depth', 0) or 0) > 0:
+            depth = int(p['depth'])
+    return QoSProfile(depth=depth, reliability=reliability, durability=durability)
+
+
+class Replayer:
+    """Publishes a log's messages from a node; `run()` blocks until done or shutdown."""
+
+    def __init__(self, node, path, *, topics=DEFAULT_TOPICS, rate=1.0, remaps=None,
+                 start_s=0.0, duration_s=None, loop=False):
+        if rate <= 0:
+            raise ValueError(f'--rate {rate}: must be > 0')
+        if start_s < 0 or (duration_s is not None and duration_s <= 0):
+            raise ValueError('--start must be >= 0 and --duration > 0 [s]')
+        self.node, self.path, self.rate, self.loop = node, path, float(rate), loop
+        recorded = mcap_read.read_topics(path)
+        missing = [t for t in topics if t not in recorded]
+        if missing:
+            raise ValueError(f'{path}: topics {missing} not in the log '
+                             f'(recorded: {sorted(recorded)})')
+        self.topics = list(topics)
+        remaps = remaps or {}
+        self.publishers = {}
+        for topic in self.topics:
+            info = recorded[topic]
+            self.publishers[topic] = node.create_publisher(
+                mcap_read.message_class(info.type_name), remaps.get(topic, topic),
+                qos_from_record(info.qos_profiles))
+        first = next(self._messages(None, None), None)  # log-time order: the earliest
+        if first is None:
+            raise ValueError(f'{path}: no messages on {self.topics}')
+        self.start_ns = first.log_time_ns + int(round(start_s * NS_PER_S))
+        self.end_ns = None if duration_s is None else \
+            self.start_ns + int(round(duration_s * NS_PER_S))
+        self.published = 0
+
+    def _messages(self, start_ns, end_ns):
+        return mcap_read.read_messages(self.path, self.topics, start_ns, end_ns)
+
+    def wait_for_subscribers(self, timeout_s):
+        """Wait until every publisher has a subscriber; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and self.node.context.ok():
+            if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+                return True
+            time.sleep(0.01)
+        return all(p.get_subscription_count() > 0 for p in self.publishers.values())
+
+    def _sleep_until(self, t_s):
+        while self.node.context.ok():
+            left = t_s - time.monotonic()
+            if left <= 0:
+                return True
+            time.sleep(min(left, _SLEEP_SLICE_S))
+        return False
+
+    def run(self):
+        """Publish (looping if asked); return the number of messages published."""
+        while True:
+            wall0 = time.monotonic()
+            for msg in self._messages(self.start_ns, self.end_ns):
+                due = wall0 + (msg.log_time_ns - self.start_ns) / NS_PER_S / self.rate
+                if not self._sleep_until(due):
+                    return self.published
+                self.publishers[msg.topic].publish(msg.data)
+                self.published += 1
+            if not self.loop or not self.node.context.ok():
+                return self.published
+
+
+def run(args):
+    """Entry point of `skirt replay`."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        remaps = parse_remaps(args.remap)
+        mcap_read.log_files(args.log)
+    except (ValueError, mcap_read.McapReadError) as exc:
+        print(f'skirt replay: {exc}')
+        return 2
+    rclpy.init()
+    node = rclpy.create_node('skirt_replay')
+    try:
+        replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
+                            start_s=args.start, duration_s=args.duration, loop=args.loop)
+        if not replayer.wait_for_subscribers(args.wait_subscribers):
+            node.get_logger().warning('not every topic has a subscriber; publishing anyway')
+        n = replayer.run()
+        node.get_logger().info(f'published {n} messages from {args.log}')
+        return 0
+    except (ValueError, mcap_read.McapReadError) as exc:
+        print(f'skirt replay: {exc}')
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
