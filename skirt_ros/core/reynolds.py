@@ -418,7 +418,6 @@ def _generic_problem(h, dx, dy, mu, u, p_x0, p_x1, p_y0, p_y1, periodic_x, p_cav
 
 def _package(problem, p, theta, cavitated, iterations, converged, p_cav):
     grid = problem.grid
-    p = np.maximum(p, 0.0)
     q = problem.s_flux(p, theta).sum(axis=1) / float(grid.w_c.sum())
     if grid.periodic_s:
         q_nodes = 0.5 * (q + np.roll(q, 1))
