@@ -10,7 +10,6 @@ import sys
 import time
 
 import numpy as np
-import pytest
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
