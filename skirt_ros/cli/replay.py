@@ -1,4 +1,5 @@
-"""Publish the recorded input topics of an MCAP log with their original timing.
+"""
+Publish the recorded input topics of an MCAP log with their original timing.
 
 Reads our logs and `ros2 bag record -s mcap` logs (a .mcap file or a bag directory).
 Messages go out as recorded (CDR bytes, original header stamps), at log-time
@@ -44,7 +45,7 @@ def parse_remaps(items):
 
 
 def qos_from_record(profiles):
-    """rclpy QoSProfile for replaying a topic recorded with these offered profiles."""
+    """Return the rclpy QoSProfile for replaying a topic recorded with these offered profiles."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     reliability, durability, depth = ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10
     if profiles:

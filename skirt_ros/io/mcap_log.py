@@ -1,4 +1,5 @@
-"""MCAP logging as rosbag2 (Jazzy, storage 'mcap') writes it, from a writer thread.
+"""
+MCAP logging as rosbag2 (Jazzy, storage 'mcap') writes it, from a writer thread.
 
 Use from a node::
 
@@ -317,7 +318,7 @@ class McapLogger:
 
     @property
     def ok(self):
-        """True while the log is being written without error."""
+        """Tell whether the log is being written without error."""
         return self.error is None and not self._closed
 
     @property
@@ -348,7 +349,8 @@ class McapLogger:
                 'queue_depth': self.queue_depth, 'bytes_written': self.bytes_written}
 
     def register(self, topic, type_name, qos_profile=None):
-        """Declare a topic: its type ('pkg/msg/Type' or message class) and offered QoS.
+        """
+        Declare a topic: its type ('pkg/msg/Type' or message class) and offered QoS.
 
         Raises msg_schema.SchemaError when the type's .msg file is not installed.
         """
@@ -369,7 +371,8 @@ class McapLogger:
         self._queue.put(('register', topic, type_name, text, entry[1], entry[2]))
 
     def write(self, topic, msg, log_time_ns, publish_time_ns=None):
-        """Queue one message (rclpy message or CDR bytes); False if dropped. Never blocks.
+        """
+        Queue one message (rclpy message or CDR bytes); False if dropped. Never blocks.
 
         publish_time_ns defaults to msg.header.stamp, else to log_time_ns.
         """

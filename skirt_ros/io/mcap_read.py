@@ -1,4 +1,5 @@
-"""Read MCAP logs: ours and those of `ros2 bag record -s mcap` (file or bag directory).
+"""
+Read MCAP logs: ours and those of `ros2 bag record -s mcap` (file or bag directory).
 
 A finished file is read through its summary (indexed, in log-time order). A file
 without a usable summary (the writer was killed) is scanned record by record up to
@@ -50,7 +51,7 @@ class LoggedMessage:
 
 
 def message_class(type_name):
-    """The rclpy message class of 'pkg/msg/Type' (or 'pkg/Type')."""
+    """Return the rclpy message class of 'pkg/msg/Type' (or 'pkg/Type')."""
     parts = type_name.split('/')
     if len(parts) == 2:
         parts.insert(1, 'msg')
@@ -63,7 +64,7 @@ def message_class(type_name):
 
 
 def log_files(path):
-    """The .mcap files of a log: the file itself, or the sorted .mcap files of a bag dir."""
+    """Return the .mcap files of a log: the file itself, or the sorted .mcap files of a bag dir."""
     path = Path(path)
     if path.is_dir():
         files = sorted(path.glob('*.mcap'))
@@ -186,7 +187,8 @@ class LogReader:
             self.topics[topic].message_count = n
 
     def messages(self, topics=None, start_ns=None, end_ns=None):
-        """Yield LoggedMessage in log-time order (file order for an unfinished file).
+        """
+        Yield LoggedMessage in log-time order (file order for an unfinished file).
 
         start_ns inclusive, end_ns exclusive, on log time.
         """

@@ -1,8 +1,9 @@
-"""ros2msg schema text and RIHS01 type hashes, from the installed .msg / .json files.
+r"""
+ros2msg schema text and RIHS01 type hashes, from the installed .msg / .json files.
 
 `full_text('sensor_msgs/msg/FluidPressure')` is the text rosbag2 (Jazzy) stores as
 the MCAP schema: the type's .msg file, then each dependency, depth first in sorted
-order of the names as written, after "\\n" + 80 "=" + "\\nMSG: <name>\\n".
+order of the names as written, after "\n" + 80 "=" + "\nMSG: <name>\n".
 """
 
 import json
@@ -64,7 +65,7 @@ def msg_dependencies(text, package):
 
 
 def full_text(type_name):
-    """The complete ros2msg definition of a type, byte for byte as rosbag2 writes it."""
+    """Return the complete ros2msg definition of a type, byte for byte as rosbag2 writes it."""
     seen = set()
 
     def append(name, depth):

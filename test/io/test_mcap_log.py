@@ -12,13 +12,12 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import get_typestore, get_types_from_msg, Stores
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, FilmField
-import yaml
-
 from skirt_ros.io import mcap_log
 from skirt_ros.io.mcap_log import McapLogger
+import yaml
 
 SKIRT_MSGS = Path(sys.prefix, 'share', 'skirt_msgs', 'msg')
 N = 300
@@ -26,7 +25,7 @@ T0_NS = 1_700_000_000_000_000_000
 
 
 def jazzy_typestore():
-    """rosbags' Jazzy typestore plus skirt_msgs, registered from the installed .msg text."""
+    """Return rosbags' Jazzy typestore plus skirt_msgs, registered from the installed .msg text."""
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
     for path in sorted(SKIRT_MSGS.glob('*.msg')):
@@ -96,7 +95,7 @@ def field_values(msg):
 
 @pytest.fixture(scope='module')
 def written(tmp_path_factory):
-    """A log of N messages per topic (chunks of 8 KiB); return (path, expected per topic)."""
+    """Write a log of N messages per topic (chunks of 8 KiB); return (path, expected per topic)."""
     path = tmp_path_factory.mktemp('mcap') / 'run.mcap'
     log = McapLogger(path, chunk_size_bytes=8192, flush_interval_s=0.05)
     expected = {}
@@ -207,7 +206,7 @@ def test_unwritable_path_is_an_error_state_not_an_exception(tmp_path):
     log.close()
 
 
-FULL_DISK_CHILD = textwrap.dedent('''
+FULL_DISK_CHILD = textwrap.dedent("""
     import resource, signal, sys, time
     from sensor_msgs.msg import FluidPressure
     from skirt_ros.io.mcap_log import McapLogger
@@ -220,7 +219,7 @@ FULL_DISK_CHILD = textwrap.dedent('''
         time.sleep(0.0002)
     log.close()
     print('alive', log.messages_written, log.messages_dropped, repr(log.error))
-''')
+""")
 
 
 def test_full_disk_sets_error_keeps_running_and_file_stays_readable(tmp_path):

@@ -17,7 +17,7 @@ def msg_file(pkg, name):
 
 
 def rosbag2_layout(root, *deps):
-    """Root .msg text, then '\\n' + 80 '=' + '\\nMSG: <name>\\n' + text for each dependency."""
+    r"""Root .msg text, then '\\n' + 80 '=' + '\\nMSG: <name>\\n' + text for each dependency."""
     text = msg_file(*root)
     for pkg, name in deps:
         text += f'\n{RULE}\nMSG: {pkg}/{name}\n' + msg_file(pkg, name)
