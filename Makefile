@@ -58,6 +58,8 @@ $(STAMP_VENV):
 	  echo "make: creating $(VENV)"; \
 	  $(PYTHON_BASE) -m venv $(VENV) || { echo "make: 'python3 -m venv' failed; on Debian:" \
 	    "apt-get install -y python3-venv" >&2; exit 1; }; fi
+	@# Keep colcon and ament's linters out of the venv (it holds share/skirt_msgs).
+	@touch $(VENV)/COLCON_IGNORE $(VENV)/AMENT_IGNORE
 	@touch $@
 
 # 2. Pinned requirements, reinstalled when requirements.txt changes.
@@ -96,7 +98,7 @@ $(STAMP_MSGS): $(MSG_SRCS) $(STAMP_REQ) tools/fix_cmake_paths.py
 
 $(STAMP_MSGS): | $(BUILD)
 $(BUILD):
-	@mkdir -p $(BUILD)
+	@mkdir -p $(BUILD) && touch $(BUILD)/COLCON_IGNORE $(BUILD)/AMENT_IGNORE
 
 # 4. skirt_ros itself, editable, so the source tree is what runs.
 $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard config/*.yaml) \
