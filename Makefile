@@ -100,9 +100,10 @@ $(STAMP_MSGS): | $(BUILD)
 $(BUILD):
 	@mkdir -p $(BUILD) && touch $(BUILD)/COLCON_IGNORE $(BUILD)/AMENT_IGNORE
 
-# 4. skirt_ros itself, editable, so the source tree is what runs.
+# 4. skirt_ros itself, editable, so the source tree is what runs
+#    (after skirt_msgs, but a message rebuild alone does not reinstall it).
 $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard config/*.yaml) \
-		$(STAMP_MSGS)
+		| $(STAMP_MSGS)
 	@echo "make: installing skirt_ros (editable) into $(VENV)"
 	@$(PIP) install -q --no-deps --no-build-isolation -e . || { echo "make: editable install" \
 	  "of skirt_ros failed (see above); check setup.py" >&2; exit 1; }
