@@ -227,7 +227,29 @@ def test_squeeze_strip_transient_load_matches_analytic(cavitation):
     w_exact = SQUEEZE_MU * b ** 3 * (-dhdt) / SQUEEZE_H ** 3
     assert np.max(np.abs(res.p[0] - p_exact)) <= 1e-6 * p_exact.max()
     assert simpson(res.p[0], x=x) == pytest.approx(w_exact, rel=1e-6)
-    # the oil squeezed out leaves through both ends, half each way
+    # inside, q(x) = -dh/dt (x - B/2) exactly (the scheme is exact for the parabola)
+    q_exact = -dhdt * (x - b / 2)
+    assert np.allclose(res.flux_x[1:-1], q_exact[1:-1], rtol=0.0, atol=1e-6 * q_exact.max())
+
+
+def test_squeeze_strip_boundary_flux_is_the_squeezed_volume_rate():
+    """
+    Squeeze strip: flux_x at the end nodes is the flux through x = 0 and x = B.
+
+    All the oil squeezed out of the strip, -dh/dt B, leaves through its two
+    ends, half each way: flux_x[-1] = -flux_x[0] = -dh/dt B/2 within 1e-6.
+    The end nodes own half cells whose content also shrinks, so the flux at
+    the end node differs from the flux through the first face by
+    dx/2 dh/dt (1 % of it here at 100 cells).
+    """
+    b = 0.01
+    x = np.linspace(0.0, b, 101)
+    dx = x[1] - x[0]
+    h = np.full((1, x.size), SQUEEZE_H)
+    h_old = h - SQUEEZE_DH
+    dhdt = SQUEEZE_DH / SQUEEZE_DT
+    res = reynolds.solve_transient(h, h_old, np.ones_like(h), SQUEEZE_DT, dx, dx, SQUEEZE_MU,
+                                   0.0, p_x0=0.0, p_x1=0.0)
     assert res.flux_x[-1] == pytest.approx(-dhdt * b / 2, rel=1e-6)
     assert res.flux_x[0] == pytest.approx(dhdt * b / 2, rel=1e-6)
 
@@ -240,10 +262,10 @@ def _plate_series_load(a, b, source, n_terms=200):
 
 
 def test_squeeze_rectangular_plate_transient_load_matches_series():
-    """Plate 10 mm x 30 mm (40 x 120 cells), p = 0 on the rim: W within 0.5 % of the series."""
+    """Plate 30 mm (x) by 10 mm (y), 120 x 40 cells, p = 0 on the rim: W within 0.5 %."""
     a, b = 0.01, 0.03
-    x = np.linspace(0.0, a, 41)
-    y = np.linspace(0.0, b, 121)
+    x = np.linspace(0.0, b, 121)
+    y = np.linspace(0.0, a, 41)
     dx, dy = x[1] - x[0], y[1] - y[0]
     h = np.full((y.size, x.size), SQUEEZE_H)
     h_old = h - SQUEEZE_DH
@@ -253,7 +275,7 @@ def test_squeeze_rectangular_plate_transient_load_matches_series():
     w_num = _trapezoid(_trapezoid(res.p, dx), dy)
     source = 12 * SQUEEZE_MU * (-dhdt) / SQUEEZE_H ** 3
     w_exact = _plate_series_load(a, b, source)
-    # the series is the plate's, not the strip's: a 3:1 plate carries ~20 % less
+    # a is the short side (y); the 3:1 plate carries ~20 % less than a strip
     assert w_exact < 0.85 * source * a ** 3 * b / 12
     assert w_num == pytest.approx(w_exact, rel=5e-3)
     assert np.all(res.fill == pytest.approx(1.0, abs=1e-9))
