@@ -1,4 +1,5 @@
-"""On-disk cache of compliance matrices, keyed by a hash of what determines them.
+"""
+On-disk cache of compliance matrices, keyed by a hash of what determines them.
 
 A cache file holds the matrix, its key and a SHA-256 of its bytes; a file whose
 key, shape or checksum does not match (or that cannot be read) is reported as

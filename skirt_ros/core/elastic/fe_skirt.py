@@ -1,4 +1,5 @@
-"""Compliance matrix of the piston skirt from our own FE model (MODEL.md section 5).
+"""
+Compliance matrix of the piston skirt from our own FE model (MODEL.md section 5).
 
 The skirt wall is the half cylinder theta in [0, pi], y in [0, L], r in
 [R - t, R] (R = grid.radius_m, the film side), with symmetry u_theta = 0 on the
@@ -33,7 +34,8 @@ def film_node_coordinates(grid):
 
 
 def _theta_mesh_nodes(skirt_angle_rad, elements_per_land, gap_element_ratio=2.0):
-    """Return FE theta nodes on [0, pi], mirror-symmetric, with nodes on both land edges.
+    """
+    Return FE theta nodes on [0, pi], mirror-symmetric, with nodes on both land edges.
 
     Elements between the lands (no film there) are gap_element_ratio times wider.
     """
@@ -46,7 +48,8 @@ def _theta_mesh_nodes(skirt_angle_rad, elements_per_land, gap_element_ratio=2.0)
 
 
 def hat_load_weights(grid, gauss_points=3):
-    """Return (H, radius, theta, y): H (n_nodes, n_q) maps wall values at points q to nodes.
+    """
+    Return (H, radius, theta, y): H (n_nodes, n_q) maps wall values at points q to nodes.
 
     Row k of H holds w_q phi_k(q) / A_k, with Gauss points on every Reynolds
     cell of both lands, phi_k the bilinear hat of node k and A_k = sum_q w_q phi_k(q)
@@ -89,7 +92,8 @@ def hat_load_weights(grid, gauss_points=3):
 
 
 def default_mesh(grid):
-    """Return (elements_per_land, axial_elements) for a positive definite C.
+    """
+    Return (elements_per_land, axial_elements) for a positive definite C.
 
     A quadratic element spans two node spacings; these counts give the FE
     surface at least one node more than the film grid in each direction (the
@@ -110,7 +114,8 @@ def fe_compliance_matrix(grid, youngs_modulus_pa, poisson_ratio, wall_thickness_
                          pin_to_skirt_top_m, boss_radius_m=0.010, top_edge='clamped',
                          elements_per_land=None, axial_elements=None, radial_elements=1,
                          gauss_points=3, mirror_symmetry=True):
-    """Build the (n, n) compliance (m/N) of the skirt on grid's film nodes; no caching.
+    """
+    Build the (n, n) compliance (m/N) of the skirt on grid's film nodes; no caching.
 
     The model is symmetric about the pin plane theta = pi/2, so by default only
     the thrust-land columns are solved and the anti-thrust ones are mirrored:
@@ -171,7 +176,8 @@ def build_fe_compliance(grid, youngs_modulus_pa, poisson_ratio, wall_thickness_m
                         pin_to_skirt_top_m=0.0125, boss_radius_m=0.010, top_edge='clamped',
                         elements_per_land=None, axial_elements=None, radial_elements=1,
                         gauss_points=3, cache_dir=None, use_cache=True):
-    """Return the FE compliance as a DenseCompliance, from the disk cache when valid.
+    """
+    Return the FE compliance as a DenseCompliance, from the disk cache when valid.
 
     The cache key hashes the film grid, the wall geometry, the mesh and the
     material; cache_dir defaults to cache.default_cache_dir(). A cache file that

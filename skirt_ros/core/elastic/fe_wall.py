@@ -1,4 +1,5 @@
-"""Finite-element model of a cylindrical wall segment (3-D linear elasticity).
+"""
+Finite-element model of a cylindrical wall segment (3-D linear elasticity).
 
 The wall r in [r_in, r_out], theta in [0, theta_max], y in [0, L] is meshed with
 triquadratic 27-node hexahedra (scikit-fem ElementHex2) on a tensor grid in
@@ -35,7 +36,8 @@ def lame_parameters(youngs_modulus_pa, poisson_ratio):
 
 
 def assemble_elasticity(basis, youngs_modulus_pa, poisson_ratio, chunk=400):
-    """Assemble the linear-elasticity stiffness (N/m) over a scalar scikit-fem basis.
+    """
+    Assemble the linear-elasticity stiffness (N/m) over a scalar scikit-fem basis.
 
     K[(a, i), (b, j)] = int lam dN_a/dx_i dN_b/dx_j
                         + mu (delta_ij grad N_a . grad N_b + dN_a/dx_j dN_b/dx_i) dV.
@@ -121,7 +123,8 @@ class CylinderWallFe:
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, self.n_dof))
 
     def compliance(self, load_map, fixed_dofs, columns=None, chunk=200):
-        """Return C[:, columns] = G K_ff^-1 G[columns]^T (m/N) for G = load_map (n_load, n_dof).
+        """
+        Return C[:, columns] = G K_ff^-1 G[columns]^T (m/N) for G = load_map (n_load, n_dof).
 
         Row k of G is both the nodal force vector of unit generalized load k and
         the functional that measures its work-conjugate displacement, so C is

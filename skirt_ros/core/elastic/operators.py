@@ -1,4 +1,5 @@
-"""Compliance operators: film-node forces (N) to radial skirt deformation h_e (m).
+"""
+Compliance operators: film-node forces (N) to radial skirt deformation h_e (m).
 
 One interface, `deformation_m(nodal_force_n)`, for the rigid skirt, a dense
 compliance matrix and its truncated eigen-decomposition (MODEL.md section 5).
@@ -52,12 +53,12 @@ class DenseCompliance:
 
     @property
     def matrix(self):
-        """The compliance matrix C (m/N), C[i, k] = deformation at i per unit force at k."""
+        """Return the compliance matrix C (m/N), C[i, k] = deformation at i per unit force at k."""
         return self._c
 
     @property
     def n_nodes(self):
-        """Number of film nodes n."""
+        """Return the number of film nodes n."""
         return self._c.shape[0]
 
     def deformation_m(self, nodal_force_n):
@@ -68,7 +69,8 @@ class DenseCompliance:
 
 
 class LowRankCompliance:
-    """h_e = V diag(lambda) V^T F from the r largest eigenpairs of a symmetric C.
+    """
+    h_e = V diag(lambda) V^T F from the r largest eigenpairs of a symmetric C.
 
     The truncation error in the matrix 2-norm is lambda_{r+1}, so
     `relative_error` = lambda_{r+1} / lambda_1 bounds |C F - C_r F| / (|C|_2 |F|).
@@ -85,7 +87,8 @@ class LowRankCompliance:
 
     @classmethod
     def from_dense(cls, compliance_m_per_n, rel_error=None, rank=None, symmetry_tol=1e-8):
-        """Truncate C to the smallest rank with lambda_{r+1} <= rel_error * lambda_1, or to rank.
+        """
+        Truncate C to the smallest rank with lambda_{r+1} <= rel_error * lambda_1, or to rank.
 
         Exactly one of rel_error and rank must be given. C must be symmetric
         (to symmetry_tol relative) and positive semi-definite.
@@ -121,17 +124,17 @@ class LowRankCompliance:
 
     @property
     def rank(self):
-        """Number of eigenpairs kept."""
+        """Return the number of eigenpairs kept."""
         return self.eigenvalues_m_per_n.size
 
     @property
     def n_nodes(self):
-        """Number of film nodes n."""
+        """Return the number of film nodes n."""
         return self.eigenvectors.shape[0]
 
     @property
     def matrix(self):
-        """The truncated matrix C_r (m/N), formed on demand (n x n)."""
+        """Return the truncated matrix C_r (m/N), formed on demand (n x n)."""
         return (self.eigenvectors * self.eigenvalues_m_per_n) @ self.eigenvectors.T
 
     def deformation_m(self, nodal_force_n):
