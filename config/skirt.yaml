@@ -11,20 +11,22 @@
       bore_m: 0.083                 # [T2] piston diameter D
       crank_radius_m: 0.0418        # [T2] r
       conrod_length_m: 0.133        # [T2] l
-      pin_offset_m: 0.001           # [T2] C_p, towards the thrust side
+      pin_offset_m: 0.001           # [T2] C_p, positive towards the thrust side
       cg_offset_m: 0.002            # [T2] C_g
       compression_ratio: 9.5        # [ours]
       crankcase_pressure_pa: 101325.0   # [ours]
       speed_rpm: 1000.0             # [T2] default engine speed for sim / virtual engine
     pressure_model:                 # single-zone cylinder pressure, Wiebe heat release [ours]
-      intake_pressure_pa: 50000.0
-      intake_temperature_k: 320.0
-      polytropic_index: 1.33
-      combustion_start_deg: 350.0
+      # defaults give a 4.05 MPa peak at 372.7 deg (12.7 deg after firing TDC), MODEL 10
+      intake_pressure_pa: 100000.0  # intake stroke and start of compression (near full load)
+      exhaust_pressure_pa: 110000.0 # exhaust stroke
+      intake_temperature_k: 320.0   # charge temperature at 180 deg (gas temperature output)
+      polytropic_index: 1.33        # n of compression/expansion, also the first-law gamma
+      combustion_start_deg: 340.0
       combustion_duration_deg: 50.0
       wiebe_a: 5.0
       wiebe_m: 2.0
-      heat_release_j: 350.0
+      heat_release_j: 600.0         # heat released into the gas per cycle
 skirt_solver:
   ros__parameters:
     piston:
@@ -54,7 +56,7 @@ skirt_solver:
     contact:
       model: zhu_cheng              # zhu_cheng (P_c = 5.464e13 delta^1.0552) | general
       wave_height_m: 3.5e-6         # [T2] Omega
-      wave_length_m: 2.0e-4         # [ours] L_w, general correlation only
+      wave_length_m: 1.0e-3         # [ours] L_w, general correlation only (fit to Zhu-Cheng)
       composite_modulus_pa: 1.0e11  # [ours] E', general correlation only
       boundary_friction_coefficient: 0.15   # [T2] C_f
     grid:

@@ -1,0 +1,140 @@
+"""
+Read config/skirt.yaml (ROS 2 params-file format) and config/oils.yaml into a SimConfig.
+
+load_params merges the "/**" section and the node's own section as rcl does, then
+flattens nested keys to the dotted vocabulary of skirt_ros.core.config. Numbers are read
+as rcl reads them: 2e-5 is a float even without a decimal point (PyYAML's YAML 1.1 would
+make it a string).
+"""
+
+import difflib
+from pathlib import Path
+import re
+import sys
+
+import yaml
+
+from skirt_ros.core.config import ConfigError, PARAMETER_BY_KEY, SimConfig
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader whose floats follow YAML 1.2 / rcl: exponents need no decimal point."""
+
+
+_FLOAT = re.compile(r'''^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$''', re.X)
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != 'tag:yaml.org,2002:float']
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789.'))
+
+
+def default_config_dir():
+    """Installed share/skirt_ros/config if present, else the source tree's config/."""
+    installed = Path(sys.prefix) / 'share' / 'skirt_ros' / 'config'
+    if (installed / 'skirt.yaml').is_file():
+        return installed
+    return Path(__file__).resolve().parents[2] / 'config'
+
+
+def _read_yaml(path):
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f'{path}: configuration file not found') from None
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read ({err.strerror})') from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = f':{mark.line + 1}' if mark is not None else ''
+        raise ConfigError(f'{path}{line}: malformed YAML: {err.problem}') from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f'{path}: malformed YAML: {err}') from None
+
+
+def _flatten(tree, prefix, out):
+    for key, value in tree.items():
+        dotted = f'{prefix}{key}'
+        if isinstance(value, dict):
+            _flatten(value, dotted + '.', out)
+        else:
+            out[dotted] = value
+    return out
+
+
+def load_params(path=None, node_name='skirt_solver'):
+    """Return the flat {dotted key: value} dict of "/**" merged with node_name's section."""
+    path = Path(path) if path is not None else default_config_dir() / 'skirt.yaml'
+    doc = _read_yaml(path)
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f'{path}: a params file must map node names to sections')
+    flat = {}
+    for section in ('/**', node_name, '/' + node_name.lstrip('/')):
+        if section not in doc:
+            continue
+        body = doc[section]
+        params = body.get('ros__parameters') if isinstance(body, dict) else None
+        if not isinstance(params, dict):
+            raise ConfigError(f'{path}: section {section!r} needs a ros__parameters mapping')
+        flat.update(_flatten(params, '', {}))
+    return flat
+
+
+def load_oils(path=None):
+    """Return {oil name: {density_kg_m3, vogel_a0_cst, vogel_theta1_c, vogel_theta2_c}}."""
+    path = Path(path) if path is not None else default_config_dir() / 'oils.yaml'
+    doc = _read_yaml(path)
+    if not isinstance(doc, dict) or not doc:
+        raise ConfigError(f'{path}: expected a mapping of oil names to Vogel constants')
+    needed = ('density_kg_m3', 'vogel_a0_cst', 'vogel_theta1_c', 'vogel_theta2_c')
+    oils = {}
+    for name, entry in doc.items():
+        if not isinstance(entry, dict) or sorted(entry) != sorted(needed) or not all(
+                isinstance(entry[k], (int, float)) and not isinstance(entry[k], bool)
+                for k in needed):
+            raise ConfigError(f'{path}: oil {name!r} must have exactly the numbers '
+                              f'{", ".join(needed)}')
+        oils[str(name)] = {k: float(entry[k]) for k in needed}
+    return oils
+
+
+def parse_override(text):
+    """Split 'key=value' and type the value as YAML (rcl rules); raise ConfigError if malformed."""
+    key, sep, raw = text.partition('=')
+    key = key.strip()
+    if not sep or not key or any(c.isspace() for c in key):
+        raise ConfigError(f'override {text!r}: expected key=value, e.g. '
+                          'piston.radial_clearance_m=2e-5')
+    try:
+        value = yaml.load(raw, Loader=_Loader) if raw.strip() else ''
+    except yaml.YAMLError:
+        raise ConfigError(f'override {text!r}: the value is not valid YAML') from None
+    return key, value
+
+
+def apply_overrides(flat, overrides):
+    """Return a copy of flat with each 'key=value' of overrides applied; unknown keys refused."""
+    out = dict(flat)
+    known = sorted(set(flat) | set(PARAMETER_BY_KEY))
+    for text in overrides:
+        key, value = parse_override(text)
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+            hint = f'; did you mean {close[0]!r}?' if close else ''
+            raise ConfigError(f'override {text!r}: unknown configuration key {key!r}{hint}')
+        out[key] = value
+    return out
+
+
+def load_sim_config(path=None, overrides=(), oils_path=None, node_name='skirt_solver'):
+    """Load, override and validate: the SimConfig of a params file (default: packaged)."""
+    flat = apply_overrides(load_params(path, node_name), overrides)
+    return SimConfig.from_flat(flat, load_oils(oils_path))
