@@ -12,20 +12,19 @@ from pathlib import Path
 import re
 import sys
 
-import yaml
-
 from skirt_ros.core.config import ConfigError, PARAMETER_BY_KEY, SimConfig
+import yaml
 
 
 class _Loader(yaml.SafeLoader):
     """SafeLoader whose floats follow YAML 1.2 / rcl: exponents need no decimal point."""
 
 
-_FLOAT = re.compile(r'''^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+_FLOAT = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
     |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
     |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
     |[-+]?\.(?:inf|Inf|INF)
-    |\.(?:nan|NaN|NAN))$''', re.X)
+    |\.(?:nan|NaN|NAN))$""", re.X)
 _Loader.yaml_implicit_resolvers = {
     k: [(tag, rx) for tag, rx in v if tag != 'tag:yaml.org,2002:float']
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
