@@ -331,6 +331,26 @@ class SetSystem:
         return p, theta
 
 
+def violations(free, cavitated, p, theta, tol=1e-9):
+    """Nodes that break complementarity: (active with p < 0, cavitated with theta > 1)."""
+    p_tol = tol * max(float(np.max(np.abs(p))), 1.0)
+    return free & ~cavitated & (p < -p_tol), cavitated & (theta > 1.0 + tol)
+
+
+def switch(cavitated, to_cav, to_act, p=None, theta=None):
+    """Return the switched set: all violators (block pivot) or, given p and theta, the worst."""
+    new = cavitated.copy()
+    if p is None:
+        new[to_cav] = True
+        new[to_act] = False
+        return new
+    if to_cav.any():
+        new.flat[int(np.argmax(np.where(to_cav, -p, 0.0)))] = True
+    if to_act.any():
+        new.flat[int(np.argmax(np.where(to_act, theta, 0.0)))] = False
+    return new
+
+
 class ActiveSet:
     """Block-pivoting updates of the cavitated set, with single pivots when a set repeats."""
 
@@ -342,24 +362,20 @@ class ActiveSet:
         self.tol = tol
         self._seen = set()
 
+    def forget_cycles(self):
+        """Start afresh: sets seen before no longer count as a cycle."""
+        self._seen = set()
+
     def update(self, p, theta):
         """Switch the nodes that violate p >= 0 or theta <= 1; return how many switched."""
-        p_tol = self.tol * max(float(np.max(np.abs(p))), 1.0)
-        to_cav = self.free & ~self.cavitated & (p < -p_tol)
-        to_act = self.cavitated & (theta > 1.0 + self.tol)
+        to_cav, to_act = violations(self.free, self.cavitated, p, theta, self.tol)
         n = int(to_cav.sum() + to_act.sum())
         if n == 0:
             return 0
-        new = self.cavitated.copy()
-        new[to_cav] = True
-        new[to_act] = False
+        new = switch(self.cavitated, to_cav, to_act)
         key = new.tobytes()
         if key in self._seen:   # a cycle: switch only the worst violator of each kind
-            new = self.cavitated.copy()
-            if to_cav.any():
-                new.flat[int(np.argmax(np.where(to_cav, -p, 0.0)))] = True
-            if to_act.any():
-                new.flat[int(np.argmax(np.where(to_act, theta, 0.0)))] = False
+            new = switch(self.cavitated, to_cav, to_act, p, theta)
         self._seen.add(key)
         self.cavitated = new
         return n

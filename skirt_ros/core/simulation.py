@@ -1,0 +1,325 @@
+"""The stepper: one crank step of the coupled skirt problem (MODEL.md section 9).
+
+Per step the unknowns are the eccentricity rates lambda = (de_t/dt, de_b/dt)
+at the new time, the pressures or fill fractions of both lands, and the
+contact pressure. The eccentricities follow from the rates by backward Euler
+(first step) or BDF2, so the film is affine in lambda: h = h0 + sum(lambda_j g_j).
+For a fixed cavitated set and a fixed Poiseuille conductance the Reynolds
+solution is then linear in lambda too (superposition): one factorisation per
+land and three right-hand sides give p = p0 + lambda_t p_t + lambda_b p_b, and
+the force and moment balance of eq. 1 becomes a 2x2 problem, solved by Newton
+because the contact pressure is non-linear in h. The cavitated sets and the
+conductance are then updated and the step repeated until nothing changes
+(|dh/h| and |de|/c below the tolerances, no node switched).
+"""
+
+import math
+import time
+
+import numpy as np
+
+from skirt_ros.core import dynamics
+from skirt_ros.core.contact import make_contact_model
+from skirt_ros.core.elastic.operators import RigidCompliance
+from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
+from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
+from skirt_ros.core.results import CycleSummary, StepResult
+from skirt_ros.core.reynolds import ActiveSet, DIRICHLET, NEUMANN, Problem, ReynoldsGrid
+from skirt_ros.core.reynolds import SetSystem
+from skirt_ros.core.rheology import oil_temperature_c
+
+
+class Simulation:
+    """Steps the skirt lubrication model crank step by crank step (one engine, one oil)."""
+
+    def __init__(self, config, compliance=None):
+        self.config = config
+        eng, pis = config.engine, config.piston
+        self.grid = SkirtGrid(config.grid.n_axial, config.grid.n_circumferential,
+                              pis.skirt_length_m, pis.skirt_angle_deg, eng.radius_m)
+        g = self.grid
+        self.crank = SliderCrank.from_engine(eng)
+        prof = pis.profile
+        self.profile_m = axial_profile_m(
+            g.axial_position_m, pis.skirt_length_m, prof.kind, prof.min_position_frac,
+            prof.rise_m, prof.table_axial_position_m, prof.table_profile_m)
+        self.mass = dynamics.mass_matrix(pis)
+        self.w_force, self.w_moment = dynamics.film_load_weights(g, pis)
+        self.wf_force, self.wf_moment = dynamics.friction_load_weights(g, eng)
+        self.compliance = compliance if compliance is not None else RigidCompliance()
+        y_frac = g.axial_position_m / pis.skirt_length_m
+        # d h / d e_t and d h / d e_b at every node.
+        self.dh_de = np.stack([-(1.0 - y_frac)[:, None] * g.cos_theta[None, :],
+                               -y_frac[:, None] * g.cos_theta[None, :]])
+        nc = g.n_circumferential
+        self.lands = (
+            ReynoldsGrid(g.n_axial, nc, g.axial_spacing_m, g.circumferential_spacing_m,
+                         c_lo=NEUMANN, c_hi=DIRICHLET),
+            ReynoldsGrid(g.n_axial, nc, g.axial_spacing_m, g.circumferential_spacing_m,
+                         c_lo=DIRICHLET, c_hi=NEUMANN),
+        )
+        self.set_oil(config.oil.vogel)
+        self.set_boundary_friction_coefficient(config.contact.boundary_friction_coefficient)
+        self.contact = make_contact_model(config.contact)
+        self.reset()
+
+    # ----------------------------------------------------------------- run-time settings
+    def set_oil(self, oil):
+        """Use another VogelOil from the next step on."""
+        self.oil = oil
+
+    def set_boundary_friction_coefficient(self, cf):
+        """Use another boundary friction coefficient C_f from the next step on."""
+        if not (math.isfinite(cf) and 0.0 <= cf <= 1.0):
+            raise ValueError(f'contact.boundary_friction_coefficient = {cf!r}: must be in '
+                             '[0, 1]')
+        self.boundary_friction_coefficient = float(cf)
+
+    def reset(self):
+        """Forget the state: centred piston at rest, full film."""
+        shape = self.grid.shape
+        self.e = np.zeros(2)
+        self.e_rate = np.zeros(2)
+        self._history = None     # (e, e_rate, content) of the step before, for BDF2
+        self.content_m = None    # oil content r = fill * h of every node
+        self.sets = [None, None]
+        self.elastic_m = np.zeros(shape)
+        self.crank_angle_deg = None
+        self.cycle = 0
+        self._cycle_steps = []
+        self._previous_cycle = None
+        self._summary = None
+        self.last = None
+
+    # ------------------------------------------------------------------------ stepping
+    def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):
+        """Advance to crank_angle_deg; return the StepResult there."""
+        phi = float(crank_angle_deg) % 720.0
+        if not (math.isfinite(cylinder_pressure_pa) and math.isfinite(speed_rpm)
+                and speed_rpm > 0):
+            raise ValueError(f'step({crank_angle_deg!r}, {cylinder_pressure_pa!r}, '
+                             f'{speed_rpm!r}): need finite pressure and speed > 0 rpm')
+        step_deg = self.config.solver.step_deg
+        first = self.crank_angle_deg is None
+        prev = phi - step_deg if first else self.crank_angle_deg
+        d_phi = (phi - prev) % 720.0
+        if d_phi == 0.0 and self.last is not None:
+            return self.last
+        if first:
+            self.content_m = self._film(self.e) * 1.0
+        wrapped = (not first) and phi < self.crank_angle_deg
+        if wrapped:
+            self._close_cycle()
+        t0 = time.perf_counter()
+        n_sub = self.config.solver.substeps
+        dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
+        iterations, converged = 0, True
+        for k in range(1, n_sub + 1):
+            phi_k = (prev + d_phi * k / n_sub) % 720.0
+            state = self._substep(phi_k, cylinder_pressure_pa, speed_rpm, dt)
+            iterations += state['iterations']
+            converged &= state['converged']
+        self.crank_angle_deg = phi
+        result = self._result(state, phi, cylinder_pressure_pa, speed_rpm, iterations,
+                              converged, time.perf_counter() - t0)
+        self._cycle_steps.append(result)
+        self.last = result
+        return result
+
+    def pop_cycle_summary(self):
+        """Return the CycleSummary of the cycle the last step closed, once; else None."""
+        summary, self._summary = self._summary, None
+        return summary
+
+    def _film(self, e):
+        """Film thickness for eccentricities e (profile, clearance, elastic part)."""
+        c = self.config.piston.radial_clearance_m
+        return (c + self.profile_m[:, None] + self.elastic_m
+                + self.dh_de[0] * e[0] + self.dh_de[1] * e[1])
+
+    def _substep(self, phi_deg, p_cyl, speed_rpm, dt):
+        cfg = self.config
+        phi = math.radians(phi_deg)
+        kin = self.crank.state(phi, omega_rad_s(speed_rpm))
+        u_piston = float(kin.piston_speed_m_s)
+        u_liner = -u_piston     # the liner slides at -dx/dt relative to the skirt
+        conrod = float(kin.conrod_angle_rad)
+        temp_c = float(oil_temperature_c(float(kin.x_m), cfg.engine.stroke_m,
+                                         cfg.thermal.liner_temperature_tdc_c,
+                                         cfg.thermal.liner_temperature_bdc_c))
+        mu = float(self.oil.viscosity_pa_s(temp_c))
+        gas = dynamics.gas_force_n(p_cyl, cfg.engine)
+        ext = dynamics.external_force_moment(kin, gas, cfg.engine, cfg.piston)
+        if self._history is None:
+            a0, e_hist, rate_hist = 1.0, self.e.copy(), self.e_rate.copy()
+            r_hist = self.content_m
+        else:   # BDF2
+            e_old, rate_old, r_old = self._history
+            a0 = 1.5
+            e_hist = (2.0 * self.e - 0.5 * e_old) / a0
+            rate_hist = 2.0 * self.e_rate - 0.5 * rate_old
+            r_hist = 2.0 * self.content_m - 0.5 * r_old
+        h_base = self._film(e_hist)
+        ctx = dict(h_base=h_base, g=self.dh_de * (dt / a0), mass_term=self.mass * (a0 / dt),
+                   inertia=self.mass @ rate_hist / dt, mu=mu, u_liner=u_liner,
+                   u_piston=u_piston, r_hist=r_hist, dt=dt, a0=a0, ext=ext, conrod=conrod,
+                   friction=(0.0, 0.0, 0.0, 0.0, 0.0))
+        tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
+        lam = self.e_rate.copy()
+        state = self._state_at(lam, ctx)
+        ctx['friction'] = state['friction']
+        converged, it = False, 0
+        while it < cfg.solver.max_iterations:
+            it += 1
+            delta = np.linalg.solve(state['jacobian'], -state['residual'])
+            t, norm0 = 1.0, self._norm(state['residual'])
+            while True:   # backtracking: the sets make the balance only piecewise smooth
+                trial = self._state_at(lam + t * delta, ctx)
+                if self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0 or t < 1e-3:
+                    break
+                t *= 0.5
+            lam, state = lam + t * delta, trial
+            ctx['friction'] = state['friction']
+            if t == 1.0 and np.max(np.abs(delta)) * dt / a0 <= tol_e:
+                converged = True
+                break
+        h, theta = state['h'], state['theta']
+        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m)
+        self.e, self.e_rate = e_hist + lam * (dt / a0), lam
+        self.content_m = theta * h
+        total_pressure = state['p'] + state['p_c']
+        self.elastic_m = self.compliance.deformation_m(total_pressure * self.grid.node_area_m2)
+        return dict(kin=kin, mu=mu, temp_c=temp_c, h=h, p=state['p'], theta=theta,
+                    p_c=state['p_c'], ext=ext, friction=state['friction'], iterations=it,
+                    converged=converged)
+
+    def _norm(self, residual):
+        """Size of a (force, moment) residual, the moment taken over the skirt length."""
+        return math.hypot(residual[0], residual[1] / self.config.piston.skirt_length_m)
+
+    def _state_at(self, lam, ctx):
+        """Lands solved exactly at the rates lam: fields, balance residual and its Jacobian."""
+        g = ctx['g']
+        h = ctx['h_base'] + g[0] * lam[0] + g[1] * lam[1]
+        shape = self.grid.shape
+        p, theta = np.zeros(shape), np.ones(shape)
+        dp = np.zeros((2,) + shape)
+        for k, (rgrid, sl) in enumerate(zip(self.lands, self.grid.land_slices)):
+            prob = Problem(rgrid, h[:, sl], ctx['mu'], ctx['u_liner'],
+                           r_hist_m=ctx['r_hist'][:, sl], storage_per_s=1.0 / ctx['dt'],
+                           a0=ctx['a0'])
+            if self.sets[k] is None:
+                self.sets[k] = ActiveSet(prob)
+            sets = self.sets[k]
+            sets.free = prob.free
+            sets.forget_cycles()
+            for _ in range(200):
+                system = SetSystem(prob, sets.cavitated)
+                p_l, th_l = system.fields(system.factors.solve(system.b))
+                if sets.update(p_l, th_l) == 0:
+                    break
+            p[:, sl], theta[:, sl] = p_l, th_l
+            # Pressure per unit rate at this set (superposition), for the Jacobian.
+            z = system.factors.solve(np.stack([system.film_rhs(g[0][:, sl]),
+                                               system.film_rhs(g[1][:, sl])]))
+            scale = prob.p_scale * system.active
+            dp[0][:, sl], dp[1][:, sl] = z[0] * scale, z[1] * scale
+        p_c, dpc_dh = self.contact.pressure_and_derivative(h)
+        friction = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
+                                  ctx['u_piston'], ctx['conrod'])
+        f_f, f_f_tan, m_f = ctx['friction'][:3]
+        ext = ctx['ext']
+        total = p + p_c
+        load = np.array([ext.force_n + f_f_tan + np.sum(self.w_force * total),
+                         ext.moment_nm + m_f + np.sum(self.w_moment * total)])
+        residual = ctx['mass_term'] @ lam - ctx['inertia'] - load
+        d_load = np.empty((2, 2))
+        for j in (0, 1):
+            d_total = dp[j] + dpc_dh * g[j]
+            d_load[0, j] = np.sum(self.w_force * d_total)
+            d_load[1, j] = np.sum(self.w_moment * d_total)
+        return dict(h=h, p=p, theta=theta, p_c=p_c, friction=friction, residual=residual,
+                    jacobian=ctx['mass_term'] - d_load)
+
+    def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
+        """Axial friction on the piston (+x): film shear and boundary contact, with moments."""
+        g = self.grid
+        dp_dy = np.gradient(p, g.axial_spacing_m, axis=0)
+        # Shear of the film on the skirt, +y: mu u / h - (h / 2) dp/dy; Couette part scaled
+        # by the fill fraction where the gap is only partly filled.
+        tau_h = mu * u_liner / h * theta - 0.5 * h * dp_dy
+        tau_c = -self.boundary_friction_coefficient * math.copysign(1.0, u_piston) * p_c \
+            if u_piston != 0.0 else np.zeros_like(p_c)
+        f_h = float(np.sum(self.wf_force * tau_h))
+        f_c = float(np.sum(self.wf_force * tau_c))
+        tau = tau_h + tau_c
+        f_f = f_h + f_c
+        m_f = float(np.sum(self.wf_moment * tau))
+        return (f_f, f_f * math.tan(conrod), m_f, f_h, f_c)
+
+    # ------------------------------------------------------------------------- results
+    def _result(self, s, phi, p_cyl, speed_rpm, iterations, converged, wall_s):
+        g = self.grid
+        f_f, _, _, f_h, f_c = s['friction']
+        u_p = float(s['kin'].piston_speed_m_s)
+        h, p, p_c, theta = s['h'], s['p'], s['p_c'], s['theta']
+        contact_load = g.integrate(p_c)
+        normal_load = g.integrate(p + p_c)
+        w_per_area = normal_load / g.land_area_m2
+        friction_coefficient = abs(f_f) / normal_load if normal_load > 0 else 0.0
+        stribeck = s['mu'] * abs(u_p) / w_per_area if w_per_area > 0 else float('inf')
+        ext = dynamics.external_force_moment(s['kin'], dynamics.gas_force_n(p_cyl,
+                                                                            self.config.engine),
+                                             self.config.engine, self.config.piston, f_f)
+        cavitated = g.integrate((theta < 1.0).astype(float)) / g.land_area_m2
+        return StepResult(
+            cycle=self.cycle, crank_angle_deg=phi, speed_rpm=float(speed_rpm),
+            cylinder_pressure_pa=float(p_cyl), piston_speed_m_s=u_p,
+            friction_force_n=f_f, hydrodynamic_friction_force_n=f_h,
+            contact_friction_force_n=f_c, power_loss_w=-f_f * u_p,
+            moft_m=float(h.min()), max_hydrodynamic_pressure_pa=float(p.max()),
+            max_contact_pressure_pa=float(p_c.max()), contact_load_n=contact_load,
+            side_force_n=ext.side_force_n, eccentricity_top_m=float(self.e[0]),
+            eccentricity_bottom_m=float(self.e[1]),
+            tilt_rad=float((self.e[1] - self.e[0]) / self.config.piston.skirt_length_m),
+            oil_temperature_c=s['temp_c'], viscosity_pa_s=s['mu'],
+            stribeck_number=stribeck, friction_coefficient=friction_coefficient,
+            cavitated_area_fraction=cavitated, solver_iterations=int(iterations),
+            solver_time_s=wall_s, converged=bool(converged),
+            axial_position_m=g.axial_position_m, theta_rad=g.theta_rad,
+            film_thickness_m=h, hydrodynamic_pressure_pa=p, fill_fraction=theta,
+            contact_pressure_pa=p_c, elastic_deformation_m=self.elastic_m.copy())
+
+    def _close_cycle(self):
+        """Summarise the steps of the cycle that just ended."""
+        steps = self._cycle_steps
+        if len(steps) < 2:
+            self._cycle_steps = []
+            self.cycle += 1
+            return
+        phi = np.radians([s.crank_angle_deg for s in steps])
+        x = self.crank.x_m(phi)
+        f = np.array([s.friction_force_n for s in steps])
+        # Closed trapezoid integral of F_f dx around the cycle (the last step joins the first).
+        dx = np.roll(x, -1) - x
+        work = -float(np.sum(0.5 * (f + np.roll(f, -1)) * dx))
+        moft = np.array([s.moft_m for s in steps])
+        ecc = np.array([[s.eccentricity_top_m, s.eccentricity_bottom_m] for s in steps])
+        residual = float('nan')
+        if self._previous_cycle is not None and self._previous_cycle.shape == ecc.shape:
+            residual = float(np.max(np.abs(ecc - self._previous_cycle))
+                             / self.config.piston.radial_clearance_m)
+        self._previous_cycle = ecc
+        self._summary = CycleSummary(
+            cycle=self.cycle, speed_rpm=float(np.mean([s.speed_rpm for s in steps])),
+            fmep_pa=work / self.config.engine.displacement_m3, friction_work_j=work,
+            mean_power_loss_w=float(np.mean([s.power_loss_w for s in steps])),
+            min_moft_m=float(moft.min()),
+            min_moft_crank_angle_deg=float(steps[int(np.argmin(moft))].crank_angle_deg),
+            max_hydrodynamic_pressure_pa=float(max(s.max_hydrodynamic_pressure_pa
+                                                   for s in steps)),
+            max_contact_pressure_pa=float(max(s.max_contact_pressure_pa for s in steps)),
+            periodic_residual=residual,
+            periodic=bool(residual <= self.config.solver.periodic_tolerance))
+        self._cycle_steps = []
+        self.cycle += 1
