@@ -63,7 +63,7 @@ def test_fired_cycle_solves_the_first_law_ode():
 
     phi_eval = np.radians(np.arange(180.0, 539.0, 3.0))
     sol = solve_ivp(dp_dphi, (phi_eval[0], phi_eval[-1]), [pm.intake_pressure_pa],
-                    t_eval=phi_eval, rtol=1e-10, atol=1.0, max_step=math.radians(0.2))
+                    t_eval=phi_eval, rtol=1e-9, atol=1.0, max_step=math.radians(1.0))
     np.testing.assert_allclose(fired.pressure_pa(np.degrees(phi_eval)), sol.y[0], rtol=2e-5)
 
 
