@@ -1,0 +1,363 @@
+"""
+Rerun sink: StepResult / CycleSummary to Rerun timelines, plots, film images and a 3-D skirt.
+
+Steps are buffered and sent with send_columns, one call per entity per batch, so a
+step costs a few list appends; see benchmarks/bench_rerun.py for the measured cost.
+"""
+
+import math
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from urllib.parse import quote
+
+import numpy as np
+import rerun as rr
+
+from skirt_ros.core.results import CYCLE_SCALAR_NAMES, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES
+from skirt_ros.io.rerun_blueprint import (
+    CYCLE_LOG_PATH, CYCLE_ROOT, default_blueprint, FILM_ROOT, SKIRT_MESH_PATH, STATE_ROOT)
+
+MODES = ('off', 'save', 'serve', 'connect', 'spawn')
+CRANK_TIMELINE = 'crank_angle'   # cycle * 720 + crank_angle_deg, whole degrees
+CYCLE_TIMELINE = 'cycle'
+ROS_TIMELINE = 'ros_time'        # the step's ROS time, when the caller gives one
+DEG_PER_CYCLE = 720
+# Fixed colour ranges of the field images [field unit]; override with value_ranges=.
+DEFAULT_VALUE_RANGES = {
+    'film_thickness_m': (0.0, 60e-6),
+    'hydrodynamic_pressure_pa': (0.0, 5e6),
+    'fill_fraction': (0.0, 1.0),
+    'contact_pressure_pa': (0.0, 10e6),
+    'elastic_deformation_m': (-5e-6, 5e-6),
+}
+COLORMAPS = {
+    'film_thickness_m': 'viridis',
+    'hydrodynamic_pressure_pa': 'inferno',
+    'fill_fraction': 'grayscale',
+    'contact_pressure_pa': 'magma',
+    'elastic_deformation_m': 'cyantoyellow',
+}
+DEFAULT_SERVE = ('127.0.0.1', 9876, 9090)   # bind address, gRPC port, web viewer port
+DEFAULT_CONNECT_URL = 'rerun+http://127.0.0.1:9876/proxy'
+DEFAULT_SKIRT_RADIUS_M = 0.0415             # bore / 2 of config/skirt.yaml
+# Low-to-high pressure colours of the 3-D skirt (RGB 0-255), interpolated to 256 entries.
+_MESH_COLOR_ANCHORS = np.array(
+    [[20, 20, 90], [40, 90, 200], [60, 200, 200], [240, 230, 60], [220, 40, 30]], float)
+
+
+def parse_serve_target(target):
+    """Split 'HOST[:GRPC_PORT[:WEB_PORT]]' into (host, grpc_port, web_port); loopback default."""
+    parts = (target or '').split(':')
+    if len(parts) > 3:
+        raise ValueError(f'rerun_target = {target!r}: expected HOST[:GRPC_PORT[:WEB_PORT]]')
+    values = list(DEFAULT_SERVE)
+    for i, part in enumerate(parts):
+        if part:
+            values[i] = part if i == 0 else int(part)
+    return values[0], values[1], values[2]
+
+
+def viewer_url(host, grpc_port, web_port):
+    """URL of the served web viewer, connected to the served gRPC recording."""
+    grpc_url = f'rerun+http://{host}:{grpc_port}/proxy'
+    return f'http://{host}:{web_port}/?url={quote(grpc_url, safe="")}'
+
+
+def rerun_cli_path():
+    """Path of the rerun binary shipped in the rerun-sdk wheel (not the Python wrapper)."""
+    import rerun_cli
+    return os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun')
+
+
+def wait_for_port(host, port, timeout_s=10.0):
+    """Block until host:port accepts TCP connections; raise TimeoutError otherwise."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with socket.create_connection((host, port), timeout=0.5):
+                return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'nothing listens on {host}:{port} after {timeout_s} s')
+            time.sleep(0.05)
+
+
+def crank_angle_index(cycle, crank_angle_deg):
+    """Cumulative crank angle of the crank_angle timeline [whole deg]: cycle * 720 + angle."""
+    return int(round(cycle * DEG_PER_CYCLE + crank_angle_deg))
+
+
+def pressure_colors(pressure_pa, value_range):
+    """Packed 0xRRGGBBAA colours of pressures on a fixed range (uint32, same shape)."""
+    lo, hi = value_range
+    index = np.clip((pressure_pa - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.intp)
+    return _MESH_LUT[index]
+
+
+def _make_lut():
+    x = np.linspace(0.0, 1.0, 256)
+    xp = np.linspace(0.0, 1.0, len(_MESH_COLOR_ANCHORS))
+    rgb = np.stack([np.interp(x, xp, _MESH_COLOR_ANCHORS[:, k]) for k in range(3)], axis=1)
+    rgb = rgb.round().astype(np.uint32)
+    return (rgb[:, 0] << 24) | (rgb[:, 1] << 16) | (rgb[:, 2] << 8) | np.uint32(255)
+
+
+_MESH_LUT = _make_lut()
+
+
+class RerunSink:
+    """Log solver steps and cycle summaries to one Rerun recording."""
+
+    def __init__(self, recording, *, value_ranges=None, batch_steps=12, max_latency_s=0.1,
+                 skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True):
+        """Wrap a RecordingStream whose sink is set; batch_steps steps go in one send."""
+        self.recording = recording
+        self.value_ranges = dict(DEFAULT_VALUE_RANGES)
+        self.value_ranges.update(value_ranges or {})
+        for name, (lo, hi) in self.value_ranges.items():
+            if name not in DEFAULT_VALUE_RANGES or not lo < hi:
+                raise ValueError(f'value_ranges[{name!r}] = ({lo}, {hi}): '
+                                 f'needs a field of {FIELD_ARRAY_NAMES} and low < high')
+        self.batch_steps = max(1, int(batch_steps))
+        self.max_latency_s = max_latency_s
+        self.skirt_radius_m = skirt_radius_m
+        self.mesh = mesh
+        self.viewer_url = None
+        self._web_viewer = None      # rerun --serve-web child process (serve mode)
+        self._remove_on_close = None
+        self._grid_shape = None
+        self._rows = []
+        self._field_rows = []
+        self._first_row_time = None
+        self.steps_logged = 0
+        self._log_static()
+
+    @classmethod
+    def from_mode(cls, mode, target='', *, application_id='skirt_ros', recording_id=None,
+                  announce=print, **kwargs):
+        """Sink for a `rerun` parameter (off | save | serve | connect | spawn); None for off."""
+        if mode not in MODES:
+            raise ValueError(f'rerun = {mode!r}: must be one of {", ".join(MODES)}')
+        if mode == 'off':
+            return None
+        recording = rr.RecordingStream(application_id, recording_id=recording_id)
+        web_viewer = url = None
+        if mode == 'save':
+            if not target:
+                raise ValueError('rerun = save needs rerun_target = path of the .rrd file')
+            recording.save(target)
+        elif mode == 'connect':
+            recording.connect_grpc(target or DEFAULT_CONNECT_URL)
+        elif mode == 'spawn':
+            recording.spawn()
+        else:
+            host, grpc_port, web_port = parse_serve_target(target)
+            recording.set_sinks(rr.GrpcServerSink(bind_ip=host, port=grpc_port))
+            web_viewer = serve_web_viewer(host, grpc_port, web_port)
+            url = viewer_url(host, grpc_port, web_port)
+            announce(f'Rerun web viewer: open {url}')
+        sink = cls(recording, **kwargs)
+        sink._web_viewer, sink.viewer_url = web_viewer, url
+        return sink
+
+    @classmethod
+    def temporary_file(cls, **kwargs):
+        """Sink saving to a fresh temporary .rrd that close() deletes (for benchmarks)."""
+        fd, path = tempfile.mkstemp(suffix='.rrd', prefix='skirt_rerun_')
+        os.close(fd)
+        sink = cls.from_mode('save', path, **kwargs)
+        sink._remove_on_close = path
+        return sink
+
+    def log_step(self, result, ros_time_ns=None):
+        """Buffer one StepResult; send the batch when it is full or old enough."""
+        has_ros_time = ros_time_ns is not None
+        if self._rows and (self._rows[-1][2] is not None) != has_ros_time:
+            self.flush()   # a batch's rows share one set of timelines
+        times = (crank_angle_index(result.cycle, result.crank_angle_deg), int(result.cycle),
+                 ros_time_ns)
+        self._rows.append(times + (tuple(float(getattr(result, n))
+                                         for n in STATE_SCALAR_NAMES),))
+        if result.film_thickness_m.size:
+            self._buffer_fields(result, times)
+        self.steps_logged += 1
+        now = time.monotonic()
+        if self._first_row_time is None:
+            self._first_row_time = now
+        if (len(self._rows) >= self.batch_steps
+                or now - self._first_row_time >= self.max_latency_s):
+            self.flush()
+
+    def log_cycle(self, summary):
+        """Log one CycleSummary: points on the cycle timeline and a text line."""
+        self.flush()
+        rec = self.recording
+        rec.set_time(CYCLE_TIMELINE, sequence=int(summary.cycle))
+        rec.set_time(CRANK_TIMELINE, sequence=(int(summary.cycle) + 1) * DEG_PER_CYCLE)
+        for name in CYCLE_SCALAR_NAMES:
+            rec.log(f'{CYCLE_ROOT}/{name}', rr.Scalars(float(getattr(summary, name))))
+        rec.log(CYCLE_LOG_PATH, rr.TextLog(cycle_text(summary), level='INFO'))
+
+    def flush(self):
+        """Send the buffered steps to the recording."""
+        if self._rows:
+            self._send_rows()
+        if self._field_rows:
+            self._send_fields()
+        self._rows, self._field_rows, self._first_row_time = [], [], None
+
+    def close(self):
+        """Flush, finish the recording (an .rrd gets its footer) and stop the web viewer."""
+        self.flush()
+        self.recording.flush()
+        self.recording.disconnect()
+        if self._web_viewer is not None:
+            self._web_viewer.terminate()
+            self._web_viewer.wait(timeout=10)
+            self._web_viewer = None
+        if self._remove_on_close and os.path.exists(self._remove_on_close):
+            os.remove(self._remove_on_close)
+
+    def _log_static(self):
+        rec = self.recording
+        rec.send_blueprint(default_blueprint(self.value_ranges, CRANK_TIMELINE))
+        for name in STATE_SCALAR_NAMES:
+            rec.log(f'{STATE_ROOT}/{name}', rr.SeriesLines(names=name), static=True)
+        for name in CYCLE_SCALAR_NAMES:
+            rec.log(f'{CYCLE_ROOT}/{name}', rr.SeriesPoints(names=name, marker_sizes=4.0),
+                    static=True)
+
+    def _indexes(self, rows):
+        indexes = [rr.TimeColumn(CRANK_TIMELINE, sequence=[r[0] for r in rows]),
+                   rr.TimeColumn(CYCLE_TIMELINE, sequence=[r[1] for r in rows])]
+        if rows[0][2] is not None:
+            ns = np.array([r[2] for r in rows], dtype=np.int64).astype('datetime64[ns]')
+            indexes.append(rr.TimeColumn(ROS_TIMELINE, timestamp=ns))
+        return indexes
+
+    def _send_rows(self):
+        indexes = self._indexes(self._rows)
+        values = np.array([r[3] for r in self._rows], dtype=np.float64)
+        for k, name in enumerate(STATE_SCALAR_NAMES):
+            self.recording.send_columns(f'{STATE_ROOT}/{name}', indexes=indexes,
+                                        columns=rr.Scalars.columns(scalars=values[:, k]))
+
+    def _buffer_fields(self, result, times):
+        shape = result.film_thickness_m.shape
+        if shape != self._grid_shape:
+            self.flush()
+            self._log_grid(result)
+        arrays = tuple(np.asarray(getattr(result, n), dtype=np.float32)
+                       for n in FIELD_ARRAY_NAMES)
+        self._field_rows.append((times, arrays))
+
+    def _send_fields(self):
+        rows = self._field_rows
+        indexes = self._indexes([times for times, _ in rows])
+        n = len(rows)
+        for k, name in enumerate(FIELD_ARRAY_NAMES):
+            stack = np.stack([arrays[k] for _, arrays in rows]).reshape(n, -1)
+            self.recording.send_columns(
+                f'{FILM_ROOT}/{name}', indexes=indexes,
+                columns=rr.DepthImage.columns(buffer=stack.view(np.uint8)))
+        if self.mesh:
+            k = FIELD_ARRAY_NAMES.index('hydrodynamic_pressure_pa')
+            pressure = np.stack([arrays[k].reshape(-1)[self._mesh_index] for _, arrays in rows])
+            colors = pressure_colors(pressure.reshape(-1),
+                                     self.value_ranges['hydrodynamic_pressure_pa'])
+            columns = rr.Mesh3D.columns(vertex_colors=colors).partition(
+                [pressure[0].size] * n)
+            self.recording.send_columns(SKIRT_MESH_PATH, indexes=indexes, columns=columns)
+
+    def _log_grid(self, result):
+        """Log the static image formats, ranges, axis labels and mesh geometry of a new grid."""
+        rec = self.recording
+        n_axial, n_circ = result.film_thickness_m.shape
+        self._grid_shape = (n_axial, n_circ)
+        image_format = rr.components.ImageFormat(width=n_circ, height=n_axial,
+                                                 channel_datatype='F32')
+        labels = axis_labels(np.asarray(result.theta_rad), np.asarray(result.axial_position_m))
+        for name in FIELD_ARRAY_NAMES:
+            rec.log(f'{FILM_ROOT}/{name}', rr.DepthImage.from_fields(
+                format=image_format, colormap=COLORMAPS[name], meter=1.0,
+                depth_range=self.value_ranges[name]), static=True)
+            rec.log(f'{FILM_ROOT}/{name}/axes', rr.Points2D(
+                labels[0], labels=labels[1], radii=0.1, show_labels=True), static=True)
+        if self.mesh:
+            positions, triangles, self._mesh_index = skirt_mesh(
+                np.asarray(result.theta_rad), np.asarray(result.axial_position_m),
+                self.skirt_radius_m)
+            rec.log(SKIRT_MESH_PATH, rr.Mesh3D(vertex_positions=positions,
+                                               triangle_indices=triangles), static=True)
+
+
+def serve_web_viewer(host, grpc_port, web_port, timeout_s=20.0):
+    """Start `rerun --serve-web` bound to host, showing the gRPC server; return the process."""
+    command = [rerun_cli_path(), '--serve-web', '--bind', host,
+               '--web-viewer-port', str(web_port), f'rerun+http://{host}:{grpc_port}/proxy']
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=sys.stderr)
+    try:
+        wait_for_port(host, web_port, timeout_s)
+    except TimeoutError:
+        process.terminate()
+        raise
+    return process
+
+
+def land_gaps(theta_rad):
+    """Return the indices i where theta jumps from one land to the next (i to i + 1)."""
+    step = np.diff(theta_rad)
+    if step.size == 0:
+        return step.astype(int)
+    return np.flatnonzero(step > 1.5 * np.min(step))
+
+
+def axis_labels(theta_rad, axial_position_m):
+    """Label positions (pixel centres, just outside the image) and texts: theta and y axes."""
+    n_circ, n_axial = len(theta_rad), len(axial_position_m)
+    gap = land_gaps(theta_rad)
+    cols = sorted({0, n_circ - 1, *gap.tolist(), *(gap + 1).tolist()})
+    positions = [(c + 0.5, -1.0) for c in cols]
+    texts = [f'{math.degrees(theta_rad[c]):.1f} deg' for c in cols]
+    positions += [(-3.0, 0.5), (-3.0, n_axial - 0.5), (n_circ / 2, -3.0), (-3.0, n_axial / 2)]
+    texts += [f'{axial_position_m[0] * 1e3:.1f} mm', f'{axial_position_m[-1] * 1e3:.1f} mm',
+              'theta [deg] (thrust land | anti-thrust land)', 'axial position [mm]']
+    return np.array(positions), texts
+
+
+def skirt_mesh(theta_rad, axial_position_m, radius_m):
+    """Mirrored skirt surface: vertex positions, triangles and each vertex's flat field index."""
+    gap = land_gaps(theta_rad)
+    lands = np.split(np.arange(len(theta_rad)), gap + 1)
+    n_axial = len(axial_position_m)
+    positions, triangles, columns = [], [], []
+    start = 0
+    for side in (1.0, -1.0):             # theta and its mirror image about the thrust plane
+        for land in lands:
+            th = side * theta_rad[land]
+            t, z = np.meshgrid(th, -axial_position_m)   # rows = axial, like the fields
+            positions.append(np.stack([radius_m * np.cos(t), radius_m * np.sin(t), z], -1)
+                             .reshape(-1, 3))
+            columns.append((np.arange(n_axial)[:, None] * len(theta_rad) + land).ravel())
+            w = len(land)
+            i, j = np.meshgrid(np.arange(n_axial - 1), np.arange(w - 1), indexing='ij')
+            a = (start + i * w + j).ravel()
+            triangles += [np.stack([a, a + 1, a + w], 1), np.stack([a + 1, a + w + 1, a + w], 1)]
+            start += n_axial * w
+    return (np.concatenate(positions), np.concatenate(triangles).astype(np.uint32),
+            np.concatenate(columns))
+
+
+def cycle_text(summary):
+    """One text line of a CycleSummary, with the message field names."""
+    return (f'cycle {summary.cycle}: fmep_pa={summary.fmep_pa:.4g} '
+            f'mean_power_loss_w={summary.mean_power_loss_w:.4g} '
+            f'friction_work_j={summary.friction_work_j:.4g} '
+            f'min_moft_m={summary.min_moft_m:.4g} at {summary.min_moft_crank_angle_deg:.1f} deg '
+            f'max_hydrodynamic_pressure_pa={summary.max_hydrodynamic_pressure_pa:.4g} '
+            f'max_contact_pressure_pa={summary.max_contact_pressure_pa:.4g} '
+            f'periodic={summary.periodic} (residual {summary.periodic_residual:.3g})')
