@@ -31,6 +31,9 @@ def add_arguments(parser):
                         help='recorded topics to publish [default: the engine inputs]')
     parser.add_argument('--wait-subscribers', type=float, default=2.0, metavar='S',
                         help='wait up to S seconds for a subscriber on every topic')
+    parser.add_argument('--delay', type=float, default=0.5, metavar='S',
+                        help='then wait S seconds more, so that the subscribers match the '
+                             'publishers too (DDS drops samples of unmatched writers)')
 
 
 def parse_remaps(items):
@@ -114,9 +117,12 @@ class Replayer:
     def run(self):
         """Publish (looping if asked); return the number of messages published."""
         while True:
-            wall0 = time.monotonic()
+            wall0 = None    # set at the first message, after the log is opened
             for msg in self._messages(self.start_ns, self.end_ns):
-                due = wall0 + (msg.log_time_ns - self.start_ns) / NS_PER_S / self.rate
+                offset_s = (msg.log_time_ns - self.start_ns) / NS_PER_S / self.rate
+                if wall0 is None:
+                    wall0 = time.monotonic() - offset_s
+                due = wall0 + offset_s
                 if not self._sleep_until(due):
                     return self.published
                 self.publishers[msg.topic].publish(msg.data)
@@ -125,14 +131,28 @@ class Replayer:
                 return self.published
 
 
+def check_arguments(args):
+    """Validate the options against the log before any ROS setup; ValueError if bad."""
+    remaps = parse_remaps(args.remap)
+    if args.rate <= 0:
+        raise ValueError(f'--rate {args.rate}: must be > 0')
+    if args.start < 0 or (args.duration is not None and args.duration <= 0):
+        raise ValueError('--start must be >= 0 and --duration > 0 [s]')
+    recorded = mcap_read.read_topics(args.log)
+    missing = [t for t in args.topics if t not in recorded]
+    if missing:
+        raise ValueError(f'{args.log}: topics {missing} not in the log '
+                         f'(recorded: {sorted(recorded)})')
+    return remaps
+
+
 def run(args):
     """Entry point of `skirt replay`."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     try:
-        remaps = parse_remaps(args.remap)
-        mcap_read.log_files(args.log)
+        remaps = check_arguments(args)
     except (ValueError, mcap_read.McapReadError) as exc:
         print(f'skirt replay: {exc}')
         return 2
@@ -143,6 +163,7 @@ def run(args):
                             start_s=args.start, duration_s=args.duration, loop=args.loop)
         if not replayer.wait_for_subscribers(args.wait_subscribers):
             node.get_logger().warning('not every topic has a subscriber; publishing anyway')
+        time.sleep(max(0.0, args.delay))
         n = replayer.run()
         node.get_logger().info(f'published {n} messages from {args.log}')
         return 0

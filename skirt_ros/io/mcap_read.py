@@ -196,7 +196,7 @@ class LogReader:
         if self._summary is not None:
             self._file.seek(0)
             source = ((c, s, m) for s, c, m in SeekingReader(self._file).iter_messages(
-                topics=topics, start_time=start_ns, end_time=end_ns, log_time_order=True))
+                topics=topics, starting_at=start_ns, ending_before=end_ns))
         else:
             source = self._scan(topics)
         for channel, schema, msg in source:

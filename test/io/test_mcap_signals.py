@@ -51,6 +51,9 @@ NODE_CHILD = textwrap.dedent("""
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:   # RCLError when the shutdown lands inside spin (an rclpy race)
+        if rclpy.ok():
+            raise
     finally:
         log.close()
         node.destroy_node()
