@@ -8,22 +8,20 @@ Usage: python benchmarks/bench_elastic.py [--rel-error 1e-3] [--repeats 200]
 
 import argparse
 import json
-import platform
 from pathlib import Path
+import platform
 import shlex
 import sys
 import tempfile
 import time
 
 import numpy as np
+from skirt_ros.core.elastic import build_fe_compliance, LowRankCompliance
+from skirt_ros.core.geometry import SkirtGrid
+from skirt_ros.io.config_file import load_params
 from threadpoolctl import threadpool_limits
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from skirt_ros.core.elastic import build_fe_compliance, LowRankCompliance  # noqa: E402
-from skirt_ros.core.geometry import SkirtGrid  # noqa: E402
-from skirt_ros.io.config_file import load_params  # noqa: E402
 
 
 def median_call_s(fn, arg, repeats):
@@ -54,10 +52,10 @@ def main():
     grid = SkirtGrid(p['grid.n_axial'], p['grid.n_circumferential'], p['piston.skirt_length_m'],
                      p['piston.skirt_angle_deg'],
                      0.5 * p['engine.bore_m'] - p['piston.radial_clearance_m'])
-    material = dict(youngs_modulus_pa=p['elastic.youngs_modulus_pa'],
-                    poisson_ratio=p['elastic.poisson_ratio'],
-                    wall_thickness_m=p['elastic.wall_thickness_m'],
-                    pin_to_skirt_top_m=p['piston.pin_to_skirt_top_m'])
+    material = {'youngs_modulus_pa': p['elastic.youngs_modulus_pa'],
+                'poisson_ratio': p['elastic.poisson_ratio'],
+                'wall_thickness_m': p['elastic.wall_thickness_m'],
+                'pin_to_skirt_top_m': p['piston.pin_to_skirt_top_m']}
     with threadpool_limits(limits=1), tempfile.TemporaryDirectory() as cache_dir:
         start, cpu = time.perf_counter(), time.process_time()
         dense = build_fe_compliance(grid, cache_dir=cache_dir, **material)
