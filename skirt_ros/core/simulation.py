@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from skirt_ros.core import dynamics
+from skirt_ros.core import dynamics, friction
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
@@ -109,7 +109,7 @@ class Simulation:
             self.content_m = self._film(self.e) * 1.0
         wrapped = (not first) and phi < self.crank_angle_deg
         if wrapped:
-            self._close_cycle()
+            self.close_cycle()
         t0 = time.perf_counter()
         n_sub = self.config.solver.substeps
         dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
@@ -225,7 +225,7 @@ class Simulation:
             scale = prob.p_scale * system.active
             dp[0][:, sl], dp[1][:, sl] = z[0] * scale, z[1] * scale
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
-        friction = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
+        shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
                                   ctx['u_piston'], ctx['conrod'])
         f_f, f_f_tan, m_f = ctx['friction'][:3]
         ext = ctx['ext']
@@ -238,7 +238,7 @@ class Simulation:
             d_total = dp[j] + dpc_dh * g[j]
             d_load[0, j] = np.sum(self.w_force * d_total)
             d_load[1, j] = np.sum(self.w_moment * d_total)
-        return dict(h=h, p=p, theta=theta, p_c=p_c, friction=friction, residual=residual,
+        return dict(h=h, p=p, theta=theta, p_c=p_c, friction=shear, residual=residual,
                     jacobian=ctx['mass_term'] - d_load)
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
@@ -265,9 +265,8 @@ class Simulation:
         h, p, p_c, theta = s['h'], s['p'], s['p_c'], s['theta']
         contact_load = g.integrate(p_c)
         normal_load = g.integrate(p + p_c)
-        w_per_area = normal_load / g.land_area_m2
-        friction_coefficient = abs(f_f) / normal_load if normal_load > 0 else 0.0
-        stribeck = s['mu'] * abs(u_p) / w_per_area if w_per_area > 0 else float('inf')
+        stribeck = friction.stribeck_number(s['mu'], u_p, normal_load, g.land_area_m2,
+                                            self.config.piston.skirt_length_m)
         ext = dynamics.external_force_moment(s['kin'], dynamics.gas_force_n(p_cyl,
                                                                             self.config.engine),
                                              self.config.engine, self.config.piston, f_f)
@@ -283,19 +282,21 @@ class Simulation:
             eccentricity_bottom_m=float(self.e[1]),
             tilt_rad=float((self.e[1] - self.e[0]) / self.config.piston.skirt_length_m),
             oil_temperature_c=s['temp_c'], viscosity_pa_s=s['mu'],
-            stribeck_number=stribeck, friction_coefficient=friction_coefficient,
+            stribeck_number=stribeck,
+            friction_coefficient=friction.friction_coefficient(f_f, normal_load),
             cavitated_area_fraction=cavitated, solver_iterations=int(iterations),
             solver_time_s=wall_s, converged=bool(converged),
             axial_position_m=g.axial_position_m, theta_rad=g.theta_rad,
             film_thickness_m=h, hydrodynamic_pressure_pa=p, fill_fraction=theta,
             contact_pressure_pa=p_c, elastic_deformation_m=self.elastic_m.copy())
 
-    def _close_cycle(self):
-        """Summarise the steps of the cycle that just ended."""
+    def close_cycle(self):
+        """Summarise the steps since the last close as one cycle (also done at the 720 wrap).
+
+        Does nothing when no step is pending, so closing before the wrap is safe.
+        """
         steps = self._cycle_steps
-        if len(steps) < 2:
-            self._cycle_steps = []
-            self.cycle += 1
+        if not steps:
             return
         phi = np.radians([s.crank_angle_deg for s in steps])
         x = self.crank.x_m(phi)

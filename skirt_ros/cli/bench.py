@@ -1,0 +1,81 @@
+"""Measure solver speed: steps per second and real-time factor on one BLAS thread (JSON)."""
+
+import json
+import math
+import shlex
+import sys
+import time
+
+from skirt_ros.cli.sim import add_config_arguments, config_from_args, make_simulation
+from skirt_ros.cli.sim import pressure_from_args
+from skirt_ros.core.config import ConfigError
+
+
+def add_arguments(parser):
+    """Options of `skirt bench`."""
+    add_config_arguments(parser)
+    parser.add_argument('--warmup-cycles', type=int, default=1,
+                        help='cycles run before timing (start-up transient)')
+    parser.add_argument('--cycles', type=int, default=1, help='timed cycles')
+    parser.add_argument('--json', metavar='PATH', help='also write the figures to PATH')
+    parser.add_argument('--rerun', choices=('off', 'save'), default='off',
+                        help='time with the Rerun sink saving to a temporary .rrd')
+
+
+def _timed_cycles(sim, config, pressure, cycles, on_step=None):
+    """Wall time of whole cycles at the configured speed."""
+    speed = config.engine.speed_rpm
+    n = config.solver.steps_per_cycle
+    t0 = time.perf_counter()
+    for _ in range(cycles):
+        for k in range(n):
+            phi = k * config.solver.step_deg
+            step = sim.step(phi, float(pressure.pressure_pa(phi)), speed)
+            if on_step is not None:
+                on_step(step)
+        sim.close_cycle()
+    return time.perf_counter() - t0, cycles * n
+
+
+def run(args):
+    """Run `skirt bench`; print JSON figures and the command that produced them."""
+    try:
+        from threadpoolctl import threadpool_limits
+        config = config_from_args(args)
+        pressure = pressure_from_args(args, config)
+    except (ConfigError, ValueError, OSError) as err:
+        print(f'skirt bench: {err}', file=sys.stderr)
+        return 2
+    sink = None
+    with threadpool_limits(limits=1):
+        sim = make_simulation(config)
+        _timed_cycles(sim, config, pressure, args.warmup_cycles)
+        on_step = None
+        if args.rerun == 'save':
+            from skirt_ros.io.rerun_sink import RerunSink
+            sink = RerunSink.temporary_file()
+            on_step = sink.log_step
+        wall_s, steps = _timed_cycles(sim, config, pressure, args.cycles, on_step)
+        if sink is not None:
+            sink.close()
+    step_engine_s = math.radians(config.solver.step_deg) / (
+        2.0 * math.pi * config.engine.speed_rpm / 60.0)
+    figures = {
+        'command': 'skirt bench ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]),
+        'grid': [config.grid.n_axial, 2 * config.grid.n_circumferential],
+        'step_deg': config.solver.step_deg,
+        'speed_rpm': config.engine.speed_rpm,
+        'rerun': args.rerun,
+        'steps': steps,
+        'wall_s': wall_s,
+        'steps_per_second': steps / wall_s,
+        'ms_per_step': 1e3 * wall_s / steps,
+        'real_time_factor': steps * step_engine_s / wall_s,
+        'blas_threads': 1,
+    }
+    text = json.dumps(figures, indent=1)
+    print(text)
+    if args.json:
+        with open(args.json, 'w') as f:
+            f.write(text + '\n')
+    return 0
