@@ -1,0 +1,127 @@
+"""io.offline: a run on recorded inputs equals driving the Simulation directly."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure
+from skirt_msgs.msg import CrankAngle
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.results import FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES
+from skirt_ros.core.simulation import Simulation
+from skirt_ros.io import mcap_read, messages, offline
+from skirt_ros.io.config_file import load_sim_config
+from skirt_ros.io.mcap_log import McapLogger
+
+RPM = 1000.0
+DEG_PER_S = RPM * 6.0
+T0_NS = 1_760_000_000_000_000_000
+FIRST_DEG, LAST_DEG = 620, 745       # starts mid-cycle, wraps once at 720 deg
+OVERRIDES = ['grid.n_axial=10', 'grid.n_circumferential=6']
+
+
+def stamp_ns(k):
+    return T0_NS + round(k * 1e9 / DEG_PER_S)
+
+
+@pytest.fixture(scope='module')
+def config():
+    return load_sim_config(overrides=OVERRIDES)
+
+
+@pytest.fixture(scope='module')
+def input_log(tmp_path_factory, config):
+    """Crank angle at 1 deg, pressure from the core model at the same stamps."""
+    path = tmp_path_factory.mktemp('offline') / 'inputs.mcap'
+    model = CylinderPressureModel(config.engine, config.pressure_model)
+    log = McapLogger(path, chunk_size_bytes=4096)
+    log.register(offline.CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
+    log.register(offline.PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
+    for k, deg in enumerate(range(FIRST_DEG, LAST_DEG + 1)):
+        t = stamp_ns(k)
+        crank = CrankAngle(angle_deg=float(deg % 720), speed_rpm=RPM, cycle=deg // 720)
+        crank.header.stamp = messages.time_from_ns(t)
+        pressure = FluidPressure(fluid_pressure=model.pressure_pa(deg % 720))
+        pressure.header.stamp = messages.time_from_ns(t)
+        # Received a little after the stamp; pressure after the crank angle.
+        log.write(offline.CRANK_TOPIC, crank, t + 100_000)
+        log.write(offline.PRESSURE_TOPIC, pressure, t + 200_000)
+    log.close()
+    return path, model
+
+
+def test_read_engine_inputs_in_receive_order(input_log):
+    path, model = input_log
+    samples = list(offline.read_engine_inputs(path))
+    n = LAST_DEG - FIRST_DEG + 1
+    assert [s.kind for s in samples] == ['crank', 'pressure'] * n
+    assert [s.angle_deg for s in samples[::2]] == [float(d % 720)
+                                                   for d in range(FIRST_DEG, LAST_DEG + 1)]
+    assert [s.stamp_ns for s in samples[1::2]] == [stamp_ns(k) for k in range(n)]
+    assert samples[1].pressure_pa == model.pressure_pa(FIRST_DEG)
+
+
+def test_missing_input_topic_is_a_clear_error(input_log):
+    path, _ = input_log
+    with pytest.raises(mcap_read.McapReadError, match="no input topics \\['/bench/p'\\]"):
+        list(offline.read_engine_inputs(path, pressure_topic='/bench/p'))
+
+
+def comparable(result):
+    """Return the fields of a StepResult that must agree (not the wall-clock solver time)."""
+    d = dataclasses.asdict(result)
+    d.pop('solver_time_s')
+    return d
+
+
+def test_offline_run_equals_driving_the_simulation_directly(input_log, config, tmp_path):
+    path, model = input_log
+    out = tmp_path / 'outputs.mcap'
+    seen = []
+    n = offline.run_offline(Simulation(config), path, out,
+                            on_step=lambda req, res, summ: seen.append((req, res, summ)))
+    assert n == len(seen)
+
+    # The schedule: every multiple of 5 deg the crank passed, the model's pressure there.
+    angles = [r.crank_angle_deg for r, _, _ in seen]
+    assert angles == [float(d % 720) for d in range(FIRST_DEG, LAST_DEG + 1, 5)]
+    for request, _, _ in seen:
+        assert request.speed_rpm == RPM
+        assert request.cylinder_pressure_pa == pytest.approx(
+            model.pressure_pa(request.crank_angle_deg), rel=1e-9)
+
+    direct = Simulation(config)
+    summaries = []
+    for request, result, summary in seen:
+        expected = direct.step(request.crank_angle_deg, request.cylinder_pressure_pa,
+                               request.speed_rpm)
+        got, want = comparable(result), comparable(expected)
+        for name in STATE_SCALAR_NAMES:
+            if name != 'solver_time_s':
+                assert got[name] == want[name], (request.crank_angle_deg, name)
+        for name in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad'):
+            np.testing.assert_array_equal(got[name], want[name])
+        want_summary = direct.pop_cycle_summary()
+        assert (summary is None) == (want_summary is None)
+        if summary is not None:
+            assert dataclasses.asdict(summary) == pytest.approx(
+                dataclasses.asdict(want_summary), nan_ok=True)
+            summaries.append(summary)
+    assert len(summaries) == 1
+
+    # The output log: inputs copied, one state per step, the film, the cycle summary.
+    topics = mcap_read.read_topics(out)
+    assert {t: i.message_count for t, i in topics.items()} == {
+        offline.CRANK_TOPIC: LAST_DEG - FIRST_DEG + 1,
+        offline.PRESSURE_TOPIC: LAST_DEG - FIRST_DEG + 1,
+        offline.STATE_TOPIC: n, offline.FILM_TOPIC: n, offline.CYCLE_TOPIC: 1}
+    states = [m.decode() for m in mcap_read.read_messages(out, [offline.STATE_TOPIC])]
+    for msg, (request, result, _) in zip(states, seen):
+        assert messages.time_to_ns(msg.header.stamp) == request.stamp_ns
+        assert messages.state_msg_to_dict(msg) == messages.state_msg_to_dict(
+            messages.step_to_state_msg(result, msg.header.stamp))
+    films = [m.decode() for m in mcap_read.read_messages(out, [offline.FILM_TOPIC])]
+    arrays = messages.film_msg_to_arrays(films[-1])
+    np.testing.assert_array_equal(
+        arrays['film_thickness_m'], seen[-1][1].film_thickness_m.astype(np.float32))
