@@ -123,3 +123,33 @@ def test_land_centre_compliance_converges_under_mesh_refinement():
     # First order: the clamped boss patch is resolved node by node (O(h) edge).
     assert 0.7 < rate < 4.0
     assert abs(d2) / diag[2] < 0.05
+
+
+def test_thick_cylinder_under_internal_pressure_matches_lame_in_plane_strain():
+    """u_r(r) = (1 + nu) p a^2 / (E (b^2 - a^2)) ((1 - 2 nu) r + b^2 / r), plane strain."""
+    a_m, b_m, length_m, p_pa = 0.03, 0.045, 0.002, 1.0
+    fe = CylinderWallFe(np.linspace(a_m, b_m, 3), np.linspace(0.0, np.pi, 17), [0.0, length_m],
+                        E_PA, NU)
+    r, th, y = fe.node_location
+    fixed = np.concatenate([
+        fe.dofs_where(np.isclose(th, 0.0) | np.isclose(th, np.pi), [1]),
+        fe.dofs_where(np.isclose(th, 0.5 * np.pi), [0]),
+        fe.dofs_where(np.ones(th.shape, bool), [2])])
+    # Unit inward pressure on the inner surface, Gauss points per element in theta and y.
+    gp, gw = np.polynomial.legendre.leggauss(4)
+    edges = fe.theta_nodes_rad
+    th_q = (0.5 * (edges[:-1, None] + edges[1:, None])
+            + 0.5 * np.diff(edges)[:, None] * gp[None, :]).ravel()
+    w_th = (0.5 * np.diff(edges)[:, None] * gw[None, :]).ravel()
+    y_q, w_y = 0.5 * length_m * (gp + 1.0), 0.5 * length_m * gw
+    th_qq, y_qq = np.meshgrid(th_q, y_q, indexing='ij')
+    w_qq = a_m * np.outer(w_th, w_y)
+    pressure_load = fe.inward_radial_probe(a_m, th_qq.ravel(), y_qq.ravel()).T @ w_qq.ravel()
+    probes = fe.inward_radial_probe(np.array([a_m, b_m]), np.pi / 4, 0.5 * length_m)
+    c = fe.compliance(np.vstack([pressure_load, probes.toarray()]), fixed)
+    # Internal pressure p pushes outward: u_r = p * C[probe, load] (C gives -u_r for inward load).
+    u_r_m = p_pa * c[1:, 0]
+    radius = np.array([a_m, b_m])
+    lame_m = ((1 + NU) * p_pa * a_m ** 2 / (E_PA * (b_m ** 2 - a_m ** 2))
+              * ((1 - 2 * NU) * radius + b_m ** 2 / radius))
+    np.testing.assert_allclose(u_r_m, lame_m, rtol=1e-3)  # measured 1.2e-4
