@@ -192,3 +192,27 @@ def test_missing_or_foreign_file_is_a_clear_error(tmp_path, capsys):
     (tmp_path / 'text.mcap').write_text('not an mcap file')
     assert replay_cli.run(parser.parse_args([str(tmp_path / 'text.mcap')])) == 2
     assert 'not an MCAP file' in capsys.readouterr().out
+
+
+def test_replays_a_rosbag2_directory(tmp_path, recorder):
+    """A bag directory written by rosbags (as `ros2 bag record -s mcap` lays it out)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    fluid = store.types['sensor_msgs/msg/FluidPressure']
+    header = store.types['std_msgs/msg/Header']
+    time_msg = store.types['builtin_interfaces/msg/Time']
+    bag = tmp_path / 'bag'
+    sent = []
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/engine/cylinder_pressure', fluid.__msgtype__,
+                                     typestore=store)
+        for i in range(20):
+            data = store.serialize_cdr(fluid(header(time_msg(sec=1, nanosec=i), 'c'), 1e5 + i,
+                                             0.0), fluid.__msgtype__)
+            writer.write(conn, 10**9 + i * PERIOD_NS, data)
+            sent.append(bytes(data))
+    child = replay(bag, '--rate', '4', '--topics', '/engine/cylinder_pressure')
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, err
+    assert [d for t, d, _ in recorder.snapshot() if t == '/engine/cylinder_pressure'] == sent
