@@ -29,6 +29,18 @@ from skirt_ros.core.reynolds import SetSystem
 from skirt_ros.core.rheology import oil_temperature_c
 
 
+def _solve_2x2(jacobian, rhs):
+    """Newton step; least squares where the film gives no stiffness (e.g. a massless piston
+    on a fully cavitated land), so a hard step never raises."""
+    try:
+        delta = np.linalg.solve(jacobian, rhs)
+        if np.all(np.isfinite(delta)):
+            return delta
+    except np.linalg.LinAlgError:
+        pass
+    return np.linalg.lstsq(jacobian, rhs, rcond=1e-12)[0]
+
+
 class Simulation:
     """Steps the skirt lubrication model crank step by crank step (one engine, one oil)."""
 
@@ -171,7 +183,7 @@ class Simulation:
         converged, it = False, 0
         while it < cfg.solver.max_iterations:
             it += 1
-            delta = np.linalg.solve(state['jacobian'], -state['residual'])
+            delta = _solve_2x2(state['jacobian'], -state['residual'])
             t, norm0 = 1.0, self._norm(state['residual'])
             while True:   # backtracking: the sets make the balance only piecewise smooth
                 trial = self._state_at(lam + t * delta, ctx)

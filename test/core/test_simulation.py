@@ -1,0 +1,106 @@
+"""The coupled stepper: static balance, equality of runs, cycle bookkeeping, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from skirt_ros.core import dynamics
+from skirt_ros.core.config import SimConfig
+from skirt_ros.core.kinematics import omega_rad_s
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.runner import run_cycles
+from skirt_ros.core.simulation import Simulation
+
+SMALL = {'grid.n_axial': 10, 'grid.n_circumferential': 6, 'solver.step_deg': 10.0}
+
+
+def small_config(**extra):
+    """A coarse grid and 10 deg steps keep these tests fast."""
+    return SimConfig.from_flat({**SMALL, **extra})
+
+
+def run_steps(sim, n, pressure, speed_rpm=1000.0):
+    """Step n times from 0 deg; return the results."""
+    step = sim.config.solver.step_deg
+    return [sim.step(k * step, float(pressure.pressure_pa(k * step)), speed_rpm)
+            for k in range(n)]
+
+
+def test_massless_piston_is_in_static_balance():
+    """With m_p = m_a = I_p = 0 the film, contact and friction balance F and M exactly."""
+    cfg = small_config(**{'piston.mass_kg': 0.0, 'piston.pin_mass_kg': 0.0,
+                          'piston.rotary_inertia_kg_m2': 0.0})
+    sim = Simulation(cfg)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    # Early in the cycle (intake stroke); a massless piston near firing TDC does not yet
+    # converge (known limitation, see the issue notes).
+    results = run_steps(sim, 7, pressure)
+    r = results[-1]
+    phi = math.radians(r.crank_angle_deg)
+    kin = sim.crank.state(phi, omega_rad_s(r.speed_rpm))
+    ext = dynamics.external_force_moment(kin, dynamics.gas_force_n(r.cylinder_pressure_pa,
+                                                                   cfg.engine),
+                                         cfg.engine, cfg.piston)
+    total = r.hydrodynamic_pressure_pa + r.contact_pressure_pa
+    f_s = np.sum(sim.w_force * total)
+    m_s = np.sum(sim.w_moment * total)
+    _, f_tan, m_f, _, _ = sim._friction(r.hydrodynamic_pressure_pa, r.fill_fraction,
+                                        r.film_thickness_m, r.contact_pressure_pa,
+                                        r.viscosity_pa_s, -r.piston_speed_m_s,
+                                        r.piston_speed_m_s, float(kin.conrod_angle_rad))
+    scale = abs(ext.force_n) + abs(f_s) + 1.0
+    assert r.converged
+    # Friction enters the balance lagged by one iteration: allow its last change.
+    assert abs(ext.force_n + f_s + f_tan) <= 1e-3 * scale
+    assert abs(ext.moment_nm + m_s + m_f) <= 1e-3 * (abs(ext.moment_nm) + abs(m_s) + 1e-3)
+
+
+def test_two_identical_runs_give_identical_steps():
+    """The stepper is deterministic: same inputs, same outputs to the last bit."""
+    cfg = small_config()
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    a = run_steps(Simulation(cfg), 30, pressure)
+    b = run_steps(Simulation(cfg), 30, pressure)
+    for ra, rb in zip(a, b):
+        assert ra.friction_force_n == rb.friction_force_n
+        np.testing.assert_array_equal(ra.hydrodynamic_pressure_pa, rb.hydrodynamic_pressure_pa)
+
+
+def test_cycle_summary_integrates_the_steps():
+    """FMEP equals friction work / V_d, and cycles are counted at the 720 deg wrap."""
+    cfg = small_config()
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    result = run_cycles(cfg, pressure, cycles=2)
+    assert [c.cycle for c in result.cycles] == [0, 1]
+    c = result.cycles[-1]
+    assert c.fmep_pa == pytest.approx(c.friction_work_j / cfg.engine.displacement_m3)
+    steps = result.last_cycle
+    assert len(steps) == cfg.solver.steps_per_cycle
+    assert all(s.cycle == 1 for s in steps)
+    assert c.min_moft_m == pytest.approx(min(s.moft_m for s in steps))
+    power = np.array([s.power_loss_w for s in steps])
+    assert c.mean_power_loss_w == pytest.approx(power.mean())
+    # Friction opposes the motion: the loss is positive on average and FMEP > 0.
+    assert c.fmep_pa > 0 and c.mean_power_loss_w > 0
+
+
+def test_fields_obey_complementarity_and_bounds():
+    """Every published field: p >= 0, 0 <= fill <= 1, p (1 - fill) = 0, h > 0."""
+    cfg = small_config()
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    for r in run_steps(Simulation(cfg), 72, pressure):
+        p, fill = r.hydrodynamic_pressure_pa, r.fill_fraction
+        assert np.all(p >= -1e-6 * max(p.max(), 1.0))
+        assert np.all((fill >= 0) & (fill <= 1 + 1e-9))
+        assert np.all(np.abs(p * (1 - fill)) <= 1e-6 * max(p.max(), 1.0))
+        assert r.moft_m > 0 and np.isfinite(r.friction_force_n)
+
+
+def test_bad_step_input_is_refused_with_the_value():
+    """NaN pressure or a non-positive speed raise ValueError naming the values."""
+    sim = Simulation(small_config())
+    with pytest.raises(ValueError, match='speed'):
+        sim.step(0.0, 1e5, 0.0)
+    with pytest.raises(ValueError, match='nan'):
+        sim.step(0.0, float('nan'), 1000.0)
