@@ -24,7 +24,7 @@ from .operators import DenseCompliance
 
 UNIT_SCALE = {'m/N': 1.0, 'mm/N': 1e-3, 'um/N': 1e-6}
 # An aluminium skirt a few mm thick deforms by 1e-10..1e-7 m per N of nodal
-# load (our FE model: 6e-10..2e-7 m/N at the default grid). Outside these
+# load (our FE model: 1.3e-9..2.1e-7 m/N at the default grid). Outside these
 # bounds the numbers are almost surely in other units or a stiffness matrix.
 PLAUSIBLE_DIAGONAL_M_PER_N = (1e-14, 1e-5)
 _NPZ_KEYS = ('theta_rad', 'axial_position_m', 'compliance_m_per_n')
