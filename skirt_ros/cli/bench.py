@@ -12,7 +12,7 @@ from skirt_ros.core.config import ConfigError
 
 
 def add_arguments(parser):
-    """Options of `skirt bench`."""
+    """Add the options of `skirt bench`."""
     add_config_arguments(parser)
     parser.add_argument('--warmup-cycles', type=int, default=1,
                         help='cycles run before timing (start-up transient)')
@@ -23,7 +23,7 @@ def add_arguments(parser):
 
 
 def _timed_cycles(sim, config, pressure, cycles, on_step=None):
-    """Wall time of whole cycles at the configured speed."""
+    """Return the wall time and step count of whole cycles at the configured speed."""
     speed = config.engine.speed_rpm
     n = config.solver.steps_per_cycle
     t0 = time.perf_counter()

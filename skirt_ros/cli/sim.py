@@ -16,8 +16,9 @@ TABLE_HEADER = (f"{'cycle':>5} {'fmep_pa':>10} {'mean_power_loss_w':>18} {'min_m
 
 
 def add_config_arguments(parser):
-    """The configuration options every solver command shares (sim, bench, study)."""
-    parser.add_argument('--config', help='params file (default: the packaged config/skirt.yaml)')
+    """Add the configuration options every solver command shares (sim, bench, study)."""
+    parser.add_argument('--config',
+                        help='params file (default: the packaged config/skirt.yaml)')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='override one parameter, e.g. --set grid.n_axial=40 (repeatable)')
     parser.add_argument('--oil', help='oil.name, e.g. SAE-20, SAE-30, SAE-50')
@@ -25,11 +26,12 @@ def add_config_arguments(parser):
     parser.add_argument('--cf', type=float, help='contact.boundary_friction_coefficient')
     parser.add_argument('--rigid', action='store_true', help='elastic.enabled = false')
     parser.add_argument('--pressure-trace', metavar='CSV',
-                        help='cylinder pressure (crank angle deg, pressure Pa) instead of the model')
+                        help='cylinder pressure CSV (crank angle deg, pressure Pa) '
+                        'instead of the model')
 
 
 def config_from_args(args):
-    """SimConfig from --config, --set and the shorthand flags (the flags win)."""
+    """Build the SimConfig from --config, --set and the shorthand flags (the flags win)."""
     overrides = list(args.set)
     for key, value in (('oil.name', args.oil), ('engine.speed_rpm', args.rpm),
                        ('contact.boundary_friction_coefficient', args.cf)):
@@ -41,14 +43,14 @@ def config_from_args(args):
 
 
 def pressure_from_args(args, config):
-    """The cylinder-pressure source: a CSV trace or the single-zone model."""
+    """Return the cylinder-pressure source: a CSV trace or the single-zone model."""
     if args.pressure_trace:
         return PressureTrace.from_csv(args.pressure_trace)
     return CylinderPressureModel(config.engine, config.pressure_model)
 
 
 def make_simulation(config):
-    """Simulation with the compliance operator the configuration asks for."""
+    """Build a Simulation with the compliance operator the configuration asks for."""
     sim = Simulation(config)
     sim.compliance = make_compliance(sim.grid, pin_to_skirt_top_m=config.piston.
                                      pin_to_skirt_top_m, **asdict(config.elastic))
@@ -56,7 +58,7 @@ def make_simulation(config):
 
 
 def add_arguments(parser):
-    """Options of `skirt sim`."""
+    """Add the options of `skirt sim`."""
     add_config_arguments(parser)
     group = parser.add_mutually_exclusive_group()
     group.add_argument('--cycles', type=int, help='run exactly N cycles')
@@ -77,12 +79,13 @@ class Progress:
         if self.enabled and self.n % 6 == 0:
             done = (self.n % self.per_cycle) / self.per_cycle
             bar = '#' * int(30 * done)
-            sys.stderr.write(f'\r cycle {step.cycle:3d} [{bar:<30}] {step.crank_angle_deg:5.0f} deg')
+            sys.stderr.write(f'\r cycle {step.cycle:3d} [{bar:<30}] '
+                             f'{step.crank_angle_deg:5.0f} deg')
             sys.stderr.flush()
 
 
 def print_cycle(summary):
-    """One row of the per-cycle table."""
+    """Print one row of the per-cycle table."""
     sys.stderr.write('\r' + ' ' * 60 + '\r')
     print(f'{summary.cycle:>5} {summary.fmep_pa:>10.1f} {summary.mean_power_loss_w:>18.3f} '
           f'{summary.min_moft_m:>11.3e} {summary.max_hydrodynamic_pressure_pa:>29.4e} '

@@ -1,4 +1,5 @@
-"""Skirt grid and film thickness (MODEL.md section 3).
+"""
+Skirt grid and film thickness (MODEL.md section 3).
 
 The piston is symmetric about the thrust plane, so only theta in [0, pi] is
 modelled: the thrust land [0, theta_s] and the anti-thrust land
@@ -56,7 +57,8 @@ class SkirtGrid:
 
 def axial_profile_m(axial_position_m, skirt_length_m, kind='parabola', min_position_frac=0.6,
                     rise_m=15e-6, table_axial_position_m=(), table_profile_m=()):
-    """Return the barrel profile q(y): radial recess of the skirt from its largest diameter.
+    """
+    Return the barrel profile q(y): radial recess of the skirt from its largest diameter.
 
     The parabola has its minimum (q = 0) at min_position_frac * L and rises by rise_m
     at the farther skirt end; a table is interpolated linearly.

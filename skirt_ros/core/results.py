@@ -1,4 +1,5 @@
-"""What one solver step and one engine cycle produce.
+"""
+What one solver step and one engine cycle produce.
 
 These dataclasses are the only thing sinks (ROS publishers, MCAP, Rerun) take
 from the core. Field names equal those of skirt_msgs/SkirtState,
@@ -50,15 +51,15 @@ class StepResult:
 
 
 FIELD_ARRAY_NAMES = (
-    "film_thickness_m",
-    "hydrodynamic_pressure_pa",
-    "fill_fraction",
-    "contact_pressure_pa",
-    "elastic_deformation_m",
+    'film_thickness_m',
+    'hydrodynamic_pressure_pa',
+    'fill_fraction',
+    'contact_pressure_pa',
+    'elastic_deformation_m',
 )
 STATE_SCALAR_NAMES = tuple(
     f.name for f in fields(StepResult)
-    if f.name not in FIELD_ARRAY_NAMES + ("axial_position_m", "theta_rad")
+    if f.name not in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad')
 )
 
 
@@ -75,7 +76,7 @@ class CycleSummary:
     min_moft_crank_angle_deg: float = 0.0
     max_hydrodynamic_pressure_pa: float = 0.0
     max_contact_pressure_pa: float = 0.0
-    periodic_residual: float = float("nan")
+    periodic_residual: float = float('nan')
     periodic: bool = False
 
 

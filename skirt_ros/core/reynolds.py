@@ -1,4 +1,5 @@
-"""Mass-conserving Reynolds equation (JFO / Elrod-Adams cavitation) on a structured grid.
+"""
+Mass-conserving Reynolds equation (JFO / Elrod-Adams cavitation) on a structured grid.
 
 Finite volumes on the nodes: each node owns a cell (half cells on the edges).
 The flux per unit width across a face in the sliding direction s is
@@ -45,7 +46,8 @@ def _cell_widths(n, spacing, closed):
 
 
 class ReynoldsGrid:
-    """Node grid of one Reynolds problem and its boundary types.
+    """
+    Node grid of one Reynolds problem and its boundary types.
 
     s (axis 0) is the sliding direction: its two end rows carry imposed
     pressures unless periodic_s. c (axis 1) ends are NEUMANN (zero gradient)
@@ -85,7 +87,7 @@ class ReynoldsGrid:
 
 
 class Diagonals:
-    """Five-point operator by its diagonals: y[i,j] = d0 z[i,j] + sp z[i+1,j] + ... (row-indexed)."""
+    """Five-point operator by its diagonals: y = d0 z + sp z(i+1) + sm z(i-1) + cp + cm."""
 
     def __init__(self, grid):
         self.grid = grid
@@ -182,7 +184,8 @@ class Factorization:
 
 
 class Problem:
-    """One Reynolds problem at one time level: film, viscosity, speed, boundaries, history.
+    """
+    One Reynolds problem at one time level: film, viscosity, speed, boundaries, history.
 
     Unknowns at every free node: the gauge pressure p (scaled by p_scale) and
     the fill fraction theta. `residual` is the mass balance of each cell;
@@ -282,7 +285,8 @@ class Problem:
 
 
 class SetSystem:
-    """The linear system of one active set: J_S z = b_S, factorised.
+    """
+    The linear system of one active set: J_S z = b_S, factorised.
 
     Unknowns z: p / p_scale at active nodes, the fill fraction at cavitated
     nodes. For a fixed set the equations are affine, and linear in the film of
@@ -382,7 +386,8 @@ class ActiveSet:
 
 
 def solve_problem(problem, cavitated=None, cavitation=True, max_iterations=500):
-    """Solve one problem by active-set iteration from a starting set.
+    """
+    Solve one problem by active-set iteration from a starting set.
 
     Returns (p [Pa, gauge], theta, cavitated, iterations, converged). Within one
     set the system is linear, so the iteration ends with that set's exact solution.
@@ -434,12 +439,16 @@ def _generic_problem(h, dx, dy, mu, u, p_x0, p_x1, p_y0, p_y1, periodic_x, p_cav
 
 def _package(problem, p, theta, cavitated, iterations, converged, p_cav):
     grid = problem.grid
-    q = problem.s_flux(p, theta).sum(axis=1) / float(grid.w_c.sum())
+    width = float(grid.w_c.sum())
+    q = problem.s_flux(p, theta).sum(axis=1) / width
     if grid.periodic_s:
         q_nodes = 0.5 * (q + np.roll(q, 1))
     else:
+        # Through the edges themselves: the face flux corrected by what the half cell stores.
+        stored = (problem.storage_per_s * grid.area * (problem.a0 * theta * problem.h
+                                                       - problem.r_hist)).sum(axis=1) / width
         q_nodes = np.empty(grid.n_s)
-        q_nodes[0], q_nodes[-1] = q[0], q[-1]
+        q_nodes[0], q_nodes[-1] = q[0] + stored[0], q[-1] - stored[-1]
         q_nodes[1:-1] = 0.5 * (q[:-1] + q[1:])
     return ReynoldsSolution(p=(p + p_cav).T, fill=np.clip(theta, 0.0, 1.0).T, flux_x=q_nodes,
                             iterations=iterations, converged=converged)
@@ -447,7 +456,8 @@ def _package(problem, p, theta, cavitated, iterations, converged, p_cav):
 
 def solve_steady(h, dx, dy, mu, u, *, p_x0, p_x1, p_y0=None, p_y1=None, periodic_x=False,
                  p_cav=0.0, cavitation=True):
-    """Steady mass-conserving Reynolds solution on an (ny, nx) grid, x the sliding direction.
+    """
+    Steady mass-conserving Reynolds solution on an (ny, nx) grid, x the sliding direction.
 
     One surface moves at u [m/s] in +x. Pressures p_x0, p_x1 are imposed on the
     first and last column (unless periodic_x), p_y0, p_y1 on the first and last
@@ -461,7 +471,8 @@ def solve_steady(h, dx, dy, mu, u, *, p_x0, p_x1, p_y0=None, p_y1=None, periodic
 
 def solve_transient(h, h_old, fill_old, dt, dx, dy, mu, u, *, p_x0, p_x1, p_y0=None, p_y1=None,
                     periodic_x=False, p_cav=0.0, cavitation=True):
-    """One backward-Euler step of the mass-conserving equation from (h_old, fill_old) to h.
+    """
+    One backward-Euler step of the mass-conserving equation from (h_old, fill_old) to h.
 
     Same grid, boundaries and return value as solve_steady; the oil content
     fill * h is the transported quantity, so dh/dt = (h - h_old) / dt where full.

@@ -25,7 +25,7 @@ class RunResult:
     last_cycle: list = field(default_factory=list)
 
     def to_json_dict(self):
-        """The JSON layout of `skirt sim --json` (NaN becomes null)."""
+        """Return the JSON layout of `skirt sim --json` (NaN becomes null)."""
         def clean(v):
             v = float(v)
             return None if not np.isfinite(v) else v
@@ -40,13 +40,14 @@ class RunResult:
         }
 
     def summary_rows(self):
-        """Cycle summaries as plain dicts."""
+        """Return the cycle summaries as plain dicts."""
         return [asdict(c) for c in self.cycles]
 
 
 def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm=None,
                simulation=None, on_step=None, on_cycle=None):
-    """Run whole cycles of 720 deg at constant speed; stop after `cycles` or once periodic.
+    """
+    Run whole cycles of 720 deg at constant speed; stop after `cycles` or once periodic.
 
     pressure has pressure_pa(crank_angle_deg); until_periodic stops at the first
     cycle whose periodic flag is set, or after solver.max_cycles.

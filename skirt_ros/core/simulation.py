@@ -1,4 +1,5 @@
-"""The stepper: one crank step of the coupled skirt problem (MODEL.md section 9).
+"""
+The stepper: one crank step of the coupled skirt problem (MODEL.md section 9).
 
 Per step the unknowns are the eccentricity rates lambda = (de_t/dt, de_b/dt)
 at the new time, the pressures or fill fractions of both lands, and the
@@ -30,8 +31,12 @@ from skirt_ros.core.rheology import oil_temperature_c
 
 
 def _solve_2x2(jacobian, rhs):
-    """Newton step; least squares where the film gives no stiffness (e.g. a massless piston
-    on a fully cavitated land), so a hard step never raises."""
+    """
+    Solve for the Newton step of the rates.
+
+    Least squares where the film gives no stiffness (e.g. a massless piston on a
+    fully cavitated land), so a hard step never raises.
+    """
     try:
         delta = np.linalg.solve(jacobian, rhs)
         if np.all(np.isfinite(delta)):
@@ -172,10 +177,10 @@ class Simulation:
             rate_hist = 2.0 * self.e_rate - 0.5 * rate_old
             r_hist = 2.0 * self.content_m - 0.5 * r_old
         h_base = self._film(e_hist)
-        ctx = dict(h_base=h_base, g=self.dh_de * (dt / a0), mass_term=self.mass * (a0 / dt),
-                   inertia=self.mass @ rate_hist / dt, mu=mu, u_liner=u_liner,
-                   u_piston=u_piston, r_hist=r_hist, dt=dt, a0=a0, ext=ext, conrod=conrod,
-                   friction=(0.0, 0.0, 0.0, 0.0, 0.0))
+        ctx = {'h_base': h_base, 'g': self.dh_de * (dt / a0),
+               'mass_term': self.mass * (a0 / dt), 'inertia': self.mass @ rate_hist / dt,
+               'mu': mu, 'u_liner': u_liner, 'u_piston': u_piston, 'r_hist': r_hist, 'dt': dt,
+               'a0': a0, 'ext': ext, 'conrod': conrod, 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
         tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
         lam = self.e_rate.copy()
         state = self._state_at(lam, ctx)
@@ -201,9 +206,9 @@ class Simulation:
         self.content_m = theta * h
         total_pressure = state['p'] + state['p_c']
         self.elastic_m = self.compliance.deformation_m(total_pressure * self.grid.node_area_m2)
-        return dict(kin=kin, mu=mu, temp_c=temp_c, h=h, p=state['p'], theta=theta,
-                    p_c=state['p_c'], ext=ext, friction=state['friction'], iterations=it,
-                    converged=converged)
+        return {'kin': kin, 'mu': mu, 'temp_c': temp_c, 'h': h, 'p': state['p'],
+                'theta': theta, 'p_c': state['p_c'], 'ext': ext, 'friction': state['friction'],
+                'iterations': it, 'converged': converged}
 
     def _norm(self, residual):
         """Size of a (force, moment) residual, the moment taken over the skirt length."""
@@ -238,7 +243,7 @@ class Simulation:
             dp[0][:, sl], dp[1][:, sl] = z[0] * scale, z[1] * scale
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
-                                  ctx['u_piston'], ctx['conrod'])
+                               ctx['u_piston'], ctx['conrod'])
         f_f, f_f_tan, m_f = ctx['friction'][:3]
         ext = ctx['ext']
         total = p + p_c
@@ -250,8 +255,8 @@ class Simulation:
             d_total = dp[j] + dpc_dh * g[j]
             d_load[0, j] = np.sum(self.w_force * d_total)
             d_load[1, j] = np.sum(self.w_moment * d_total)
-        return dict(h=h, p=p, theta=theta, p_c=p_c, friction=shear, residual=residual,
-                    jacobian=ctx['mass_term'] - d_load)
+        return {'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
+                'residual': residual, 'jacobian': ctx['mass_term'] - d_load}
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
         """Axial friction on the piston (+x): film shear and boundary contact, with moments."""
@@ -303,7 +308,8 @@ class Simulation:
             contact_pressure_pa=p_c, elastic_deformation_m=self.elastic_m.copy())
 
     def close_cycle(self):
-        """Summarise the steps since the last close as one cycle (also done at the 720 wrap).
+        """
+        Summarise the steps since the last close as one cycle (also done at the 720 wrap).
 
         Does nothing when no step is pending, so closing before the wrap is safe.
         """
