@@ -6,21 +6,17 @@ Use from a node::
     log = McapLogger('run.mcap', chunk_size_bytes=1 << 20, flush_interval_s=1.0)
     log.register('/skirt/state', SkirtState, qos_profile=publisher_qos)
     log.write('/skirt/state', msg, log_time_ns=receive_ns, publish_time_ns=stamp_ns)
-    ...
-    log.close()         # on shutdown (SIGINT / SIGTERM): summary, statistics, footer
+    log.close()     # on shutdown (SIGINT / SIGTERM): summary, statistics, footer
 
-`write` serializes the message (CDR) in the caller and hands it to a bounded queue;
-it never waits for the disk. When the queue is full the message is counted in
-`messages_dropped`. I/O failures (unwritable path, full disk) never raise from
-`write`/`close`: they set `error` (a sentence for /diagnostics) and the logger
-stops writing. Crash safety: every finished chunk is followed on disk by a valid
-DataEnd + Footer, so after SIGKILL the file is a complete, unindexed MCAP that
-holds every chunk flushed so far; at most `chunk_size_bytes` of data or
-`flush_interval_s` seconds of messages are lost. See docs/MCAP.md.
+`write` serializes (CDR) in the caller and appends to a bounded deque; it never
+waits for the disk; a full queue counts `messages_dropped`. I/O failures never
+raise from `write`/`close`: they set `error` and logging stops. Every chunk on
+disk is followed by a valid DataEnd + Footer, so after SIGKILL at most
+`chunk_size_bytes` / `flush_interval_s` of messages are lost (docs/MCAP.md).
 """
 
+from collections import deque
 import os
-import queue
 import struct
 import threading
 import time
@@ -37,6 +33,7 @@ OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA = 7, 8, 11, 12
 OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 13, 14, 15
 COMPRESSIONS = ('zstd', 'none')
 ROSBAG2_METADATA_VERSION = 9    # the BagMetadata version of Jazzy's rosbag2
+_POLL_S = 0.01                  # writer thread's idle poll period
 
 
 def _u16(v):
@@ -75,6 +72,8 @@ def _footer(summary_start, summary_offset_start, crc=0):
 
 # What follows the data section while recording: DataEnd, a summary-less Footer, magic.
 OPEN_TAIL = _record(OP_DATA_END, _u32(0)) + _footer(0, 0) + MAGIC
+# Message record head: opcode, record length, channel id, sequence, log time, publish time.
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 
 
 def _duration_yaml(duration):
@@ -122,7 +121,7 @@ class McapFileWriter:
         self.metadata_indexes = []
         self.channel_counts = {}
         self.message_count = 0       # messages added
-        self.messages_on_disk = 0    # messages in chunks written to the file
+        self.messages_on_disk = 0    # messages in chunks written to the file (statistics)
         self.start_time = None
         self.end_time = None
         self._new_chunk()
@@ -141,7 +140,7 @@ class McapFileWriter:
     def _new_chunk(self):
         self._chunk = bytearray()
         self._chunk_index = {}   # channel id -> [(log_time, offset)]
-        self._chunk_times = None
+        self._chunk_t0, self._chunk_t1 = 2 ** 64, -1
 
     def _append(self, data, tail=OPEN_TAIL):
         """Write data at the end of the data section, then the tail; one write call."""
@@ -189,19 +188,20 @@ class McapFileWriter:
 
     def add_message(self, channel_id, sequence, log_time_ns, publish_time_ns, data):
         """Buffer one message in the open chunk; write the chunk when it is full."""
-        offset = len(self._chunk)
-        self._chunk += _record(OP_MESSAGE, _u16(channel_id) + _u32(sequence & 0xFFFFFFFF)
-                               + _u64(log_time_ns) + _u64(publish_time_ns) + bytes(data))
-        self._chunk_index.setdefault(channel_id, []).append((log_time_ns, offset))
-        t = self._chunk_times
-        self._chunk_times = ((log_time_ns, log_time_ns) if t is None
-                             else (min(t[0], log_time_ns), max(t[1], log_time_ns)))
-        self.channel_counts[channel_id] += 1
+        chunk = self._chunk
+        index = self._chunk_index.get(channel_id)
+        if index is None:
+            index = self._chunk_index[channel_id] = []
+        index.append((log_time_ns, len(chunk)))
+        chunk += _MESSAGE_HEAD.pack(OP_MESSAGE, 22 + len(data), channel_id,
+                                    sequence & 0xFFFFFFFF, log_time_ns, publish_time_ns)
+        chunk += data
+        if log_time_ns < self._chunk_t0:
+            self._chunk_t0 = log_time_ns
+        if log_time_ns > self._chunk_t1:
+            self._chunk_t1 = log_time_ns
         self.message_count += 1
-        self.start_time = log_time_ns if self.start_time is None else min(
-            self.start_time, log_time_ns)
-        self.end_time = log_time_ns if self.end_time is None else max(self.end_time, log_time_ns)
-        if len(self._chunk) >= self.chunk_size_bytes:
+        if len(chunk) >= self.chunk_size_bytes:
             self.flush_chunk()
 
     def flush_chunk(self):
@@ -210,7 +210,7 @@ class McapFileWriter:
             return
         raw = bytes(self._chunk)
         packed = self._compressor.compress(raw) if self.compression else raw
-        t0, t1 = self._chunk_times
+        t0, t1 = self._chunk_t0, self._chunk_t1
         chunk = _record(OP_CHUNK, _u64(t0) + _u64(t1) + _u64(len(raw)) + _u32(zlib.crc32(raw))
                         + _str(self.compression) + _u64(len(packed)) + packed)
         start = self._end
@@ -221,7 +221,11 @@ class McapFileWriter:
             body = b''.join(_u64(t) + _u64(o) for t, o in entries)
             indexes += _record(OP_MESSAGE_INDEX, _u16(cid) + _bytes(body))
         self._append(chunk + indexes)
-        self.messages_on_disk += sum(len(v) for v in self._chunk_index.values())
+        for cid, entries in self._chunk_index.items():
+            self.channel_counts[cid] += len(entries)
+            self.messages_on_disk += len(entries)
+        self.start_time = t0 if self.start_time is None else min(self.start_time, t0)
+        self.end_time = t1 if self.end_time is None else max(self.end_time, t1)
         offset_map = b''.join(_u16(c) + _u64(o) for c, o in sorted(offsets.items()))
         self.chunk_indexes.append(_record(OP_CHUNK_INDEX, (
             _u64(t0) + _u64(t1) + _u64(start) + _u64(len(chunk)) + _bytes(offset_map)
@@ -277,7 +281,7 @@ class McapFileWriter:
     def _statistics(self):
         counts = b''.join(_u16(c) + _u64(n) for c, n in sorted(self.channel_counts.items()))
         return _record(OP_STATISTICS, (
-            _u64(self.message_count) + _u16(len(self.schemas)) + _u32(len(self.channels))
+            _u64(self.messages_on_disk) + _u16(len(self.schemas)) + _u32(len(self.channels))
             + _u32(0) + _u32(len(self.metadata_indexes)) + _u32(len(self.chunk_indexes))
             + _u64(self.start_time or 0) + _u64(self.end_time or 0) + _bytes(counts)))
 
@@ -304,7 +308,9 @@ class McapLogger:
         self._dropped_writer = 0
         self.error = None
         self._topics = {}       # topic -> [type_name, qos yaml, type hash, count]
-        self._queue = queue.Queue(maxsize=queue_size)
+        self.queue_size = int(queue_size)
+        self._pending = deque()     # appends and pops are atomic: no lock per message
+        self._wake = threading.Event()
         self._closed = False
         self._lock = threading.Lock()
         try:
@@ -334,7 +340,7 @@ class McapLogger:
     @property
     def queue_depth(self):
         """Messages waiting for the writer thread."""
-        return self._queue.qsize()
+        return len(self._pending)
 
     @property
     def bytes_written(self):
@@ -368,7 +374,7 @@ class McapLogger:
                                      f'{self._topics[topic][0]}, not {type_name}')
                 return
             self._topics[topic] = entry
-        self._queue.put(('register', topic, type_name, text, entry[1], entry[2]))
+        self._pending.append(('register', topic, type_name, text, entry[1], entry[2]))
 
     def write(self, topic, msg, log_time_ns, publish_time_ns=None):
         """
@@ -390,11 +396,10 @@ class McapLogger:
                 publish_time_ns = _stamp_ns(msg)
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
-        try:
-            self._queue.put_nowait(('msg', topic, int(log_time_ns), int(publish_time_ns), data))
-        except queue.Full:
+        if len(self._pending) >= self.queue_size:
             self._dropped_caller += 1
             return False
+        self._pending.append(('msg', topic, int(log_time_ns), int(publish_time_ns), data))
         return True
 
     def close(self, timeout_s=10.0):
@@ -403,7 +408,8 @@ class McapLogger:
             if self._closed:
                 return
             self._closed = True
-        self._queue.put(('close',))
+        self._pending.append(('close',))
+        self._wake.set()
         self._thread.join(timeout_s)
 
     def _run(self):
@@ -412,9 +418,11 @@ class McapLogger:
         next_flush = time.monotonic() + self.flush_interval_s
         while True:
             try:
-                item = self._queue.get(timeout=max(0.0, next_flush - time.monotonic()))
-            except queue.Empty:
+                item = self._pending.popleft()
+            except IndexError:
+                # Idle: poll (the caller never signals per message, that would cost it).
                 item = None
+                self._wake.wait(min(_POLL_S, max(0.0, next_flush - time.monotonic())))
             try:
                 if item is None:
                     pass
@@ -435,6 +443,7 @@ class McapLogger:
                             {'offered_qos_profiles': qos_yaml, 'topic_type_hash': type_hash})
                 elif item[0] == 'close':
                     if self._writer is not None and self.error is None:
+                        self._writer.flush_chunk()
                         self._writer.add_metadata('rosbag2', {
                             'serialized_metadata': self._bag_metadata_yaml()})
                         self._writer.close()
@@ -456,7 +465,7 @@ class McapLogger:
         """rosbag2 BagMetadata (version 9), as the 'rosbag2' metadata record holds it."""
         w = self._writer
         start = w.start_time or 0
-        duration = (w.end_time - w.start_time) if w.message_count else 0
+        duration = (w.end_time - w.start_time) if w.messages_on_disk else 0
         name = os.path.basename(self.path)
         topics = []
         for topic, (type_name, qos_yaml, type_hash, count) in self._topics.items():
@@ -468,12 +477,12 @@ class McapLogger:
             'version': ROSBAG2_METADATA_VERSION, 'storage_identifier': 'mcap',
             'duration': {'nanoseconds': duration},
             'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': w.message_count, 'topics_with_message_count': topics,
+            'message_count': w.messages_on_disk, 'topics_with_message_count': topics,
             'compression_format': '', 'compression_mode': '',
             'relative_file_paths': [name],
             'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': start},
                        'duration': {'nanoseconds': duration},
-                       'message_count': w.message_count}],
+                       'message_count': w.messages_on_disk}],
             'custom_data': {}, 'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
         }
         return yaml.safe_dump(meta, sort_keys=False)
