@@ -124,6 +124,8 @@ class McapFileWriter:
         self.messages_on_disk = 0    # messages in chunks written to the file (statistics)
         self.start_time = None
         self.end_time = None
+        self._floor_ns = 0           # log time of the last message written to the file
+        self.log_times_raised = 0    # messages whose log time was raised to it
         self._new_chunk()
         self._append(MAGIC + _record(OP_HEADER, _str(PROFILE) + _str(LIBRARY)))
 
@@ -135,12 +137,11 @@ class McapFileWriter:
     @property
     def pending_bytes(self):
         """Bytes of messages buffered in the open chunk."""
-        return len(self._chunk)
+        return self._chunk_bytes
 
     def _new_chunk(self):
-        self._chunk = bytearray()
-        self._chunk_index = {}   # channel id -> [(log_time, offset)]
-        self._chunk_t0, self._chunk_t1 = 2 ** 64, -1
+        self._chunk = []         # (log time, channel id, message record)
+        self._chunk_bytes = 0
 
     def _append(self, data, tail=OPEN_TAIL):
         """Write data at the end of the data section, then the tail; one write call."""
@@ -188,44 +189,45 @@ class McapFileWriter:
 
     def add_message(self, channel_id, sequence, log_time_ns, publish_time_ns, data):
         """Buffer one message in the open chunk; write the chunk when it is full."""
-        chunk = self._chunk
-        index = self._chunk_index.get(channel_id)
-        if index is None:
-            index = self._chunk_index[channel_id] = []
-        index.append((log_time_ns, len(chunk)))
-        chunk += _MESSAGE_HEAD.pack(OP_MESSAGE, 22 + len(data), channel_id,
+        if log_time_ns < self._floor_ns:
+            # Later than a written chunk's end (a race between writing threads): keep the
+            # file in log-time order for readers that scan it without an index.
+            log_time_ns = self._floor_ns
+            self.log_times_raised += 1
+        record = _MESSAGE_HEAD.pack(OP_MESSAGE, 22 + len(data), channel_id,
                                     sequence & 0xFFFFFFFF, log_time_ns, publish_time_ns)
-        chunk += data
-        if log_time_ns < self._chunk_t0:
-            self._chunk_t0 = log_time_ns
-        if log_time_ns > self._chunk_t1:
-            self._chunk_t1 = log_time_ns
+        self._chunk.append((log_time_ns, channel_id, record + data))
+        self._chunk_bytes += 31 + len(data)
         self.message_count += 1
-        if len(chunk) >= self.chunk_size_bytes:
+        if self._chunk_bytes >= self.chunk_size_bytes:
             self.flush_chunk()
 
     def flush_chunk(self):
-        """Write the open chunk with its message indexes (and a fresh tail)."""
+        """Write the open chunk, sorted by log time, with its message indexes (and a tail)."""
         if not self._chunk:
             return
-        raw = bytes(self._chunk)
+        records = sorted(self._chunk, key=lambda r: r[0])   # stable: file order on ties
+        index, offset = {}, 0
+        for log_ns, cid, record in records:
+            index.setdefault(cid, []).append(_u64(log_ns) + _u64(offset))
+            offset += len(record)
+        raw = b''.join(r[2] for r in records)
         packed = self._compressor.compress(raw) if self.compression else raw
-        t0, t1 = self._chunk_t0, self._chunk_t1
+        t0, t1 = records[0][0], records[-1][0]
         chunk = _record(OP_CHUNK, _u64(t0) + _u64(t1) + _u64(len(raw)) + _u32(zlib.crc32(raw))
                         + _str(self.compression) + _u64(len(packed)) + packed)
         start = self._end
         indexes, offsets = b'', {}
-        for cid in sorted(self._chunk_index):
-            entries = sorted(self._chunk_index[cid])
+        for cid in sorted(index):
             offsets[cid] = start + len(chunk) + len(indexes)
-            body = b''.join(_u64(t) + _u64(o) for t, o in entries)
-            indexes += _record(OP_MESSAGE_INDEX, _u16(cid) + _bytes(body))
+            indexes += _record(OP_MESSAGE_INDEX, _u16(cid) + _bytes(b''.join(index[cid])))
         self._append(chunk + indexes)
-        for cid, entries in self._chunk_index.items():
+        for cid, entries in index.items():
             self.channel_counts[cid] += len(entries)
             self.messages_on_disk += len(entries)
         self.start_time = t0 if self.start_time is None else min(self.start_time, t0)
         self.end_time = t1 if self.end_time is None else max(self.end_time, t1)
+        self._floor_ns = max(self._floor_ns, t1)
         offset_map = b''.join(_u16(c) + _u64(o) for c, o in sorted(offsets.items()))
         self.chunk_indexes.append(_record(OP_CHUNK_INDEX, (
             _u64(t0) + _u64(t1) + _u64(start) + _u64(len(chunk)) + _bytes(offset_map)
@@ -352,7 +354,8 @@ class McapLogger:
         return {'path': self.path, 'ok': self.ok, 'error': self.error or '',
                 'messages_written': self.messages_written,
                 'messages_dropped': self.messages_dropped,
-                'queue_depth': self.queue_depth, 'bytes_written': self.bytes_written}
+                'queue_depth': self.queue_depth, 'bytes_written': self.bytes_written,
+                'log_times_raised': self._writer.log_times_raised if self._writer else 0}
 
     def register(self, topic, type_name, qos_profile=None):
         """

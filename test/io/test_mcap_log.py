@@ -15,7 +15,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, FilmField
-from skirt_ros.io import mcap_log
+from skirt_ros.io import mcap_log, msg_schema
 from skirt_ros.io.mcap_log import McapLogger
 import yaml
 
@@ -245,3 +245,28 @@ def test_qos_yaml_matches_rosbag2_keys():
                           'avoid_ros_namespace_conventions']
     assert item['deadline'] == {'sec': 0, 'nsec': 0}
     assert mcap_log.qos_profiles_yaml([]) == ''
+
+
+def test_unfinished_file_is_in_log_time_order_for_unindexed_readers(tmp_path):
+    """Messages are sorted per chunk; one older than a written chunk is raised to its end."""
+    path = tmp_path / 'order.mcap'
+    writer = mcap_log.McapFileWriter(path)
+    name = 'sensor_msgs/msg/FluidPressure'
+    sid = writer.add_schema(name, 'ros2msg', msg_schema.full_text(name).encode())
+    cid = writer.add_channel('/p', sid, 'cdr', {})
+    from rclpy.serialization import serialize_message
+    for value, log_ns in ((5.0, 5000), (3.0, 3000), (4.0, 4000)):
+        writer.add_message(cid, 0, log_ns, log_ns, serialize_message(pressure_value(value)))
+    writer.flush_chunk()
+    writer.add_message(cid, 0, 2000, 2000, serialize_message(pressure_value(2.0)))
+    writer.flush_chunk()
+    writer.abandon()     # as if killed: no summary
+    assert writer.log_times_raised == 1
+    with AnyReader([path], default_typestore=jazzy_typestore()) as reader:
+        got = [(t, reader.deserialize(raw, c.msgtype).fluid_pressure)
+               for c, t, raw in reader.messages()]
+    assert got == [(3000, 3.0), (4000, 4.0), (5000, 5.0), (5000, 2.0)]
+
+
+def pressure_value(value):
+    return FluidPressure(fluid_pressure=value)
