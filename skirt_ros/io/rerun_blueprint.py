@@ -37,7 +37,9 @@ def field_view_name(name, value_range):
 
 
 def _plot(name, root, fields):
-    return rrb.TimeSeriesView(name=name, origin=f'/{root}',
+    # A lone series is named by the view title; its legend would only hide the curve.
+    legend = rrb.PlotLegend(visible=len(fields) > 1, corner='RightBottom')
+    return rrb.TimeSeriesView(name=name, origin=f'/{root}', plot_legend=legend,
                               contents=[f'/{root}/{f}' for f in fields])
 
 

@@ -5,7 +5,6 @@ Steps are buffered and sent with send_columns, one call per entity per batch, so
 step costs a few list appends; see benchmarks/bench_rerun.py for the measured cost.
 """
 
-import math
 import os
 import socket
 import subprocess
@@ -86,6 +85,15 @@ def wait_for_port(host, port, timeout_s=10.0):
             time.sleep(0.05)
 
 
+def check_port_free(host, port):
+    """Raise OSError naming the port if host:port cannot be bound (rerun only logs that)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as error:
+            raise OSError(f'rerun serve: cannot bind {host}:{port}: {error.strerror}') from None
+
+
 def crank_angle_index(cycle, crank_angle_deg):
     """Cumulative crank angle of the crank_angle timeline [whole deg]: cycle * 720 + angle."""
     return int(round(cycle * DEG_PER_CYCLE + crank_angle_deg))
@@ -156,6 +164,8 @@ class RerunSink:
             recording.spawn()
         else:
             host, grpc_port, web_port = parse_serve_target(target)
+            for port in (grpc_port, web_port):
+                check_port_free(host, port)
             recording.set_sinks(rr.GrpcServerSink(bind_ip=host, port=grpc_port))
             web_viewer = serve_web_viewer(host, grpc_port, web_port)
             url = viewer_url(host, grpc_port, web_port)
@@ -317,15 +327,17 @@ def land_gaps(theta_rad):
 
 
 def axis_labels(theta_rad, axial_position_m):
-    """Label positions (pixel centres, just outside the image) and texts: theta and y axes."""
+    """Label positions (just outside the image, pixel units) and texts of the theta and y axes."""
     n_circ, n_axial = len(theta_rad), len(axial_position_m)
-    gap = land_gaps(theta_rad)
-    cols = sorted({0, n_circ - 1, *gap.tolist(), *(gap + 1).tolist()})
-    positions = [(c + 0.5, -1.0) for c in cols]
-    texts = [f'{math.degrees(theta_rad[c]):.1f} deg' for c in cols]
-    positions += [(-3.0, 0.5), (-3.0, n_axial - 0.5), (n_circ / 2, -3.0), (-3.0, n_axial / 2)]
-    texts += [f'{axial_position_m[0] * 1e3:.1f} mm', f'{axial_position_m[-1] * 1e3:.1f} mm',
-              'theta [deg] (thrust land | anti-thrust land)', 'axial position [mm]']
+    deg = np.degrees(theta_rad)
+    positions = [(0.5, -1.0), (n_circ - 0.5, -1.0)]
+    texts = [f'{deg[0]:.0f}', f'{deg[-1]:.0f}']
+    for i in land_gaps(theta_rad):
+        positions.append((i + 1.0, -1.0))
+        texts.append(f'{deg[i]:.1f} | {deg[i + 1]:.1f}')
+    positions += [(n_circ / 2, -0.25 * n_axial), (-1.0, 0.5), (-1.0, n_axial - 0.5)]
+    texts += ['theta [deg] ->', f'{axial_position_m[0] * 1e3:.0f}',
+              f'{axial_position_m[-1] * 1e3:.1f} axial [mm]']
     return np.array(positions), texts
 
 

@@ -1,0 +1,253 @@
+"""Rerun sink round trips: log StepResults and CycleSummaries, read the .rrd with RrdReader."""
+
+import math
+import os
+import subprocess
+
+import numpy as np
+from numpy.testing import assert_allclose, assert_array_equal
+import pytest
+from rerun.chunk import RrdReader
+
+from skirt_ros.core.results import (
+    CYCLE_SCALAR_NAMES, CycleSummary, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES, StepResult)
+from skirt_ros.io.rerun_sink import (
+    crank_angle_index, DEFAULT_VALUE_RANGES, parse_serve_target, pressure_colors,
+    rerun_cli_path, RerunSink, skirt_mesh)
+
+N_AXIAL, N_LAND = 5, 4
+THETA_S = math.radians(37.5)
+THETA_RAD = np.concatenate([np.linspace(0, THETA_S, N_LAND),
+                            np.pi - np.linspace(0, THETA_S, N_LAND)[::-1]])
+AXIAL_M = np.linspace(0.0, 0.0338, N_AXIAL)
+STEP_DEG = 5.0
+T0_NS = 1_700_000_000_000_000_000
+
+
+def analytic_step(k, with_fields=True):
+    """Step k: every scalar a distinct function of k, fields analytic in theta, y and k."""
+    scalars = {name: (j + 1) * 1000.0 + k + 0.25 * math.sin(k)
+               for j, name in enumerate(STATE_SCALAR_NAMES)}
+    scalars['cycle'] = k * STEP_DEG // 720
+    scalars['crank_angle_deg'] = (k * STEP_DEG) % 720
+    scalars['solver_iterations'] = k % 7
+    scalars['converged'] = k % 3 != 0
+    result = StepResult(**scalars)
+    if with_fields:
+        t, y = np.meshgrid(THETA_RAD, AXIAL_M)
+        result.axial_position_m, result.theta_rad = AXIAL_M, THETA_RAD
+        result.film_thickness_m = 20e-6 + 10e-6 * np.cos(t + 0.1 * k) * y / AXIAL_M[-1]
+        result.hydrodynamic_pressure_pa = 1e6 * (1 + np.sin(t * k)) * y
+        result.fill_fraction = (np.cos(t - 0.2 * k) > 0).astype(float)
+        result.contact_pressure_pa = 1e5 * k * (t > 2.0)
+        result.elastic_deformation_m = 1e-6 * np.sin(y * 100 + k)
+    return result
+
+
+def read_rrd(path):
+    """Return ({entity: rows sorted by crank_angle}, {entity: static components}) of an .rrd."""
+    temporal, static = {}, {}
+    for chunk in RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        columns = dict(zip(batch.schema.names, batch.columns))
+        if chunk.is_static:
+            static.setdefault(chunk.entity_path, {}).update(
+                {k: v.to_pylist()[-1] for k, v in columns.items() if ':' in k})
+            continue
+        rows = temporal.setdefault(chunk.entity_path, [])
+        decoded = {k: (v.cast('int64') if 'time' in k else v).to_pylist()
+                   for k, v in columns.items() if not k.startswith('rerun.controls')}
+        rows += [dict(zip(decoded, values)) for values in zip(*decoded.values())]
+    for rows in temporal.values():
+        rows.sort(key=lambda r: r['crank_angle'])
+    return temporal, static
+
+
+def log_steps(path, steps, batch_steps=7, ros_time=True, **kwargs):
+    """Log the steps (ROS time T0 + k ms) to a new .rrd and close it."""
+    sink = RerunSink.from_mode('save', str(path), batch_steps=batch_steps, **kwargs)
+    for k, result in enumerate(steps):
+        sink.log_step(result, ros_time_ns=T0_NS + k * 1_000_000 if ros_time else None)
+    sink.close()
+    return sink
+
+
+def decode_image(row, static, entity):
+    """Return a DepthImage row as a float32 (height, width) array."""
+    image_format = static[entity]['DepthImage:format'][0]
+    buffer = np.array(row['DepthImage:buffer'][0], dtype=np.uint8)
+    return buffer.view(np.float32).reshape(image_format['height'], image_format['width'])
+
+
+def test_every_state_scalar_reads_back_equal_on_three_timelines(tmp_path):
+    steps = [analytic_step(k) for k in range(160)]   # 160 steps of 5 deg: cycles 0, 1, 2
+    sink = log_steps(tmp_path / 'state.rrd', steps)
+    temporal, static = read_rrd(tmp_path / 'state.rrd')
+    assert sink.steps_logged == 160
+    for name in STATE_SCALAR_NAMES:
+        rows = temporal[f'/state/{name}']
+        assert len(rows) == 160, name
+        assert_array_equal([r['Scalars:scalars'][0] for r in rows],
+                           [float(getattr(s, name)) for s in steps], err_msg=name)
+        assert static[f'/state/{name}']['SeriesLines:names'] == [name]
+    rows = temporal['/state/friction_force_n']
+    assert [r['crank_angle'] for r in rows] == [k * 5 for k in range(160)]
+    assert [r['cycle'] for r in rows] == [k * 5 // 720 for k in range(160)]
+    assert [r['ros_time'] for r in rows] == [T0_NS + k * 1_000_000 for k in range(160)]
+
+
+def test_crank_angle_timeline_is_cumulative_over_cycles():
+    assert crank_angle_index(0, 715.0) == 715
+    assert crank_angle_index(1, 0.0) == 720
+    assert crank_angle_index(3, 362.4) == 3 * 720 + 362
+
+
+def test_ros_time_is_omitted_when_not_given(tmp_path):
+    log_steps(tmp_path / 'no_ros.rrd', [analytic_step(k) for k in range(10)], ros_time=False)
+    temporal, _ = read_rrd(tmp_path / 'no_ros.rrd')
+    rows = temporal['/state/moft_m']
+    assert len(rows) == 10 and all('ros_time' not in r for r in rows)
+
+
+def test_field_images_read_back_with_fixed_ranges_and_only_for_steps_with_fields(tmp_path):
+    steps = [analytic_step(k, with_fields=k % 4 != 1) for k in range(40)]   # 30 with fields
+    ranges = {'film_thickness_m': (5e-6, 45e-6)}
+    log_steps(tmp_path / 'fields.rrd', steps, value_ranges=ranges)
+    temporal, static = read_rrd(tmp_path / 'fields.rrd')
+    with_fields = [s for s in steps if s.film_thickness_m.size]
+    for name in FIELD_ARRAY_NAMES:
+        entity = f'/film/{name}'
+        rows = temporal[entity]
+        assert len(rows) == 30, name
+        assert [r['crank_angle'] for r in rows] == [
+            crank_angle_index(s.cycle, s.crank_angle_deg) for s in with_fields]
+        for row, step in zip(rows, with_fields):
+            assert_array_equal(decode_image(row, static, entity),
+                               getattr(step, name).astype(np.float32), err_msg=name)
+        expected_range = ranges.get(name, DEFAULT_VALUE_RANGES[name])
+        assert static[entity]['DepthImage:depth_range'] == [list(expected_range)]
+        image_format = static[entity]['DepthImage:format'][0]
+        assert (image_format['height'], image_format['width']) == (N_AXIAL, 2 * N_LAND)
+        labels = static[f'{entity}/axes']['Points2D:labels']
+        assert '37.5 | 142.5' in labels and 'theta [deg] ->' in labels
+
+
+def test_value_range_must_name_a_field_and_increase():
+    with pytest.raises(ValueError, match='moft_m'):
+        RerunSink.temporary_file(value_ranges={'moft_m': (0.0, 1.0)})
+    with pytest.raises(ValueError, match='low < high'):
+        RerunSink.temporary_file(value_ranges={'fill_fraction': (1.0, 0.0)})
+
+
+def test_skirt_mesh_is_two_mirrored_lands_coloured_by_pressure(tmp_path):
+    steps = [analytic_step(k) for k in range(12)]
+    log_steps(tmp_path / 'mesh.rrd', steps, skirt_radius_m=0.0415)
+    temporal, static = read_rrd(tmp_path / 'mesh.rrd')
+    positions = np.array(static['/skirt/surface']['Mesh3D:vertex_positions'])
+    triangles = np.array(static['/skirt/surface']['Mesh3D:triangle_indices'])
+    n_vertices = 2 * N_AXIAL * 2 * N_LAND          # 2 sides x 2 lands x grid
+    assert positions.shape == (n_vertices, 3)
+    assert triangles.shape == (2 * 2 * 2 * (N_AXIAL - 1) * (N_LAND - 1), 3)
+    assert_allclose(np.hypot(positions[:, 0], positions[:, 1]), 0.0415, rtol=1e-6)
+    assert_allclose(sorted(set(np.round(-positions[:, 2], 9))), AXIAL_M, atol=1e-9)
+    _, _, index = skirt_mesh(THETA_RAD, AXIAL_M, 0.0415)
+    rows = temporal['/skirt/surface']
+    assert len(rows) == 12
+    for row, step in zip(rows, steps):
+        expected = pressure_colors(step.hydrodynamic_pressure_pa.reshape(-1)[index],
+                                   DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa'])
+        assert_array_equal(row['Mesh3D:vertex_colors'], expected)
+    lo, hi = DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa']
+    low, high = pressure_colors(np.array([lo - 1.0, hi + 1.0]), (lo, hi))
+    assert low != high and low & 0xff == 0xff and high & 0xff == 0xff
+
+
+def test_cycle_summaries_read_back_on_cycle_timeline_with_text_line(tmp_path):
+    path = tmp_path / 'cycles.rrd'
+    sink = RerunSink.from_mode('save', str(path))
+    summaries = [CycleSummary(cycle=c, speed_rpm=1000.0, fmep_pa=12e3 + c, friction_work_j=3.0,
+                              mean_power_loss_w=150.0 - c, min_moft_m=2e-6 + c * 1e-7,
+                              min_moft_crank_angle_deg=375.0, max_hydrodynamic_pressure_pa=4e6,
+                              max_contact_pressure_pa=1e5 * c, periodic_residual=0.1 / (c + 1),
+                              periodic=c == 2)
+                 for c in range(3)]
+    for c, summary in enumerate(summaries):
+        sink.log_step(analytic_step(144 * c))
+        sink.log_cycle(summary)
+    sink.close()
+    temporal, _ = read_rrd(path)
+    for name in CYCLE_SCALAR_NAMES:
+        rows = temporal[f'/cycle_summary/{name}']
+        assert [r['Scalars:scalars'][0] for r in rows] == [
+            float(getattr(s, name)) for s in summaries], name
+        assert [r['cycle'] for r in rows] == [0, 1, 2]
+        assert [r['crank_angle'] for r in rows] == [720, 1440, 2160]
+    texts = [r['TextLog:text'][0] for r in temporal['/cycle_summary/log']]
+    assert len(texts) == 3
+    assert 'cycle 1: fmep_pa=1.2e+04' in texts[1] and 'periodic=True' in texts[2]
+    # The step logged before each summary was flushed first: 3 state rows.
+    assert len(temporal['/state/moft_m']) == 3
+
+
+def test_rrd_verify_passes_and_blueprint_is_stored(tmp_path):
+    path = tmp_path / 'verify.rrd'
+    sink = RerunSink.from_mode('save', str(path))
+    for k in range(30):
+        sink.log_step(analytic_step(k))
+    sink.log_cycle(CycleSummary(cycle=0, fmep_pa=1.0))
+    sink.close()
+    done = subprocess.run([rerun_cli_path(), 'rrd', 'verify', str(path)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    reader = RrdReader(path)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+
+
+def test_from_mode_checks_its_arguments():
+    assert RerunSink.from_mode('off') is None
+    with pytest.raises(ValueError, match='off, save, serve, connect, spawn'):
+        RerunSink.from_mode('record')
+    with pytest.raises(ValueError, match='rerun_target'):
+        RerunSink.from_mode('save', '')
+
+
+def test_serve_target_defaults_to_loopback():
+    assert parse_serve_target('') == ('127.0.0.1', 9876, 9090)
+    assert parse_serve_target(':9877') == ('127.0.0.1', 9877, 9090)
+    assert parse_serve_target('0.0.0.0:1:2') == ('0.0.0.0', 1, 2)
+    with pytest.raises(ValueError, match='HOST'):
+        parse_serve_target('a:1:2:3')
+
+
+def test_temporary_file_sink_removes_its_file():
+    sink = RerunSink.temporary_file()
+    path = sink._remove_on_close
+    sink.log_step(analytic_step(1))
+    sink.flush()
+    assert os.path.exists(path)
+    sink.close()
+    assert not os.path.exists(path)
+
+
+def test_real_solver_steps_read_back(tmp_path):
+    from skirt_ros.core.config import SimConfig
+    from skirt_ros.core.pressure_model import CylinderPressureModel
+    from skirt_ros.core.simulation import Simulation
+
+    cfg = SimConfig.from_flat({'grid.n_axial': 8, 'grid.n_circumferential': 5,
+                               'solver.step_deg': 10.0})
+    sim = Simulation(cfg)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    steps = [sim.step(k * 10.0, float(pressure.pressure_pa(k * 10.0)), 1000.0)
+             for k in range(1, 7)]
+    log_steps(tmp_path / 'real.rrd', steps, batch_steps=4)
+    temporal, static = read_rrd(tmp_path / 'real.rrd')
+    for name in ('friction_force_n', 'moft_m', 'eccentricity_top_m', 'viscosity_pa_s'):
+        assert_array_equal([r['Scalars:scalars'][0] for r in temporal[f'/state/{name}']],
+                           [getattr(s, name) for s in steps])
+    rows = temporal['/film/film_thickness_m']
+    assert [r['crank_angle'] for r in rows] == [10 * k for k in range(1, 7)]
+    image = decode_image(rows[-1], static, '/film/film_thickness_m')
+    assert image.shape == (8, 10)
+    assert_allclose(image, steps[-1].film_thickness_m, rtol=1e-6)
+    assert image.min() == pytest.approx(steps[-1].moft_m, rel=1e-6)
