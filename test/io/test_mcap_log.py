@@ -14,7 +14,7 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle, FilmField
+from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
 from skirt_ros.io import mcap_log, msg_schema
 from skirt_ros.io.mcap_log import McapLogger
 import yaml
@@ -60,6 +60,18 @@ def film(i):
     return stamp(msg, T0_NS + i * 1_000_000)
 
 
+def state(i):
+    msg = SkirtState(cycle=i, crank_angle_deg=5.0 * i, friction_force_n=-3.25 * i,
+                     moft_m=1e-6 * (i + 1), solver_iterations=i % 7, converged=i % 3 != 0)
+    return stamp(msg, T0_NS + i * 1_000_000)
+
+
+def cycle(i):
+    msg = CycleSummary(cycle=i, fmep_pa=1.5e4 + i, periodic_residual=float('nan') if i == 0
+                       else 1.0 / i, periodic=i > 5)
+    return stamp(msg, T0_NS + i * 1_000_000 + 3)
+
+
 def diagnostics(i):
     status = DiagnosticStatus(level=DiagnosticStatus.WARN, name='skirt_solver: mcap',
                               message=f'step {i}',
@@ -71,16 +83,20 @@ STREAMS = {
     '/engine/crank_angle': (CrankAngle, crank, qos_profile_sensor_data),
     '/engine/cylinder_pressure': (FluidPressure, pressure, qos_profile_sensor_data),
     '/skirt/film': (FilmField, film, QoSProfile(depth=10)),
+    '/skirt/state': (SkirtState, state, QoSProfile(depth=10)),
+    '/skirt/cycle': (CycleSummary, cycle, QoSProfile(depth=10)),
     '/diagnostics': (DiagnosticArray, diagnostics, QoSProfile(depth=10)),
 }
 
 
 def field_values(msg):
     """Plain (nested) values of an rclpy, rosbags or mcap_ros2 message, for equality."""
+    if isinstance(msg, np.generic):
+        msg = msg.item()
+    if isinstance(msg, float) and msg != msg:
+        return 'nan'    # so that a NaN written compares equal to the NaN read
     if isinstance(msg, (bool, int, float, str)):
         return msg
-    if isinstance(msg, np.generic):
-        return msg.item()
     if isinstance(msg, bytes):  # rclpy gives a 'byte' field as one byte
         return msg[0] if len(msg) == 1 else list(msg)
     if isinstance(msg, (list, tuple, np.ndarray)) or type(msg).__name__ == 'array':
