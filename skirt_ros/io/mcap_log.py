@@ -15,6 +15,7 @@ disk is followed by a valid DataEnd + Footer, so after SIGKILL at most
 `chunk_size_bytes` / `flush_interval_s` of messages are lost (docs/MCAP.md).
 """
 
+import atexit
 from collections import deque
 import os
 import struct
@@ -323,6 +324,7 @@ class McapLogger:
             self.error = f'MCAP log {self.path}: cannot open for writing: {exc.strerror}'
         self._thread = threading.Thread(target=self._run, name='mcap_log', daemon=True)
         self._thread.start()
+        atexit.register(self.close)     # an exit without close() still finishes the file
 
     @property
     def ok(self):

@@ -177,3 +177,22 @@ def _messages_in(data, chunk_index):
         n += (length - 2 - 4) // 16
         pos += 9 + length
     return n
+
+
+def test_exit_without_close_still_finishes_the_file(tmp_path):
+    """An unhandled exception ends the process: the atexit hook closes the log."""
+    path = tmp_path / 'exit.mcap'
+    child = ('import sys\n'
+             'from sensor_msgs.msg import FluidPressure\n'
+             'from skirt_ros.io.mcap_log import McapLogger\n'
+             'log = McapLogger(sys.argv[1])\n'
+             "log.register('/p', FluidPressure)\n"
+             'for i in range(100):\n'
+             "    log.write('/p', FluidPressure(fluid_pressure=float(i)), 10**9 + i)\n"
+             "raise RuntimeError('solver crashed')\n")
+    out = subprocess.run([sys.executable, '-c', child, str(path)], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 1 and 'solver crashed' in out.stderr
+    with mcap_read.LogReader(path) as log:
+        assert log.finished and 'rosbag2' in log.metadata
+    assert values_rosbags(path) == [float(i) for i in range(100)]
