@@ -1,0 +1,216 @@
+"""
+Serve mode: loopback-only listeners, and the web viewer rendering a served recording.
+
+The browser test drives Debian's headless Chromium over --remote-debugging-pipe
+(no extra package, no debugging port) and keeps its screenshot in the test's tmp dir.
+"""
+
+import base64
+import fcntl
+import json
+import os
+import shutil
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from skirt_ros.core.results import CycleSummary, StepResult
+from skirt_ros.io.rerun_sink import DEFAULT_VALUE_RANGES, RerunSink
+
+CHROMIUM_CANDIDATES = ('/usr/lib/chromium/chromium', 'chromium-headless-shell', 'chromium')
+INSTALL_HINT = 'apt-get install -y chromium'
+WINDOW = (1280, 800)
+VIRIDIS_TOP_RGB = (253, 231, 37)   # film_thickness_m at the top of its range
+
+
+def find_chromium():
+    """Return the Chromium binary (Debian's real one, not its wrapper script), or None."""
+    for name in CHROMIUM_CANDIDATES:
+        path = name if os.path.isabs(name) else shutil.which(name)
+        if path and os.access(path, os.X_OK):
+            return path
+    return None
+
+
+def free_port():
+    """Return a TCP port nobody listens on at 127.0.0.1 right now."""
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def listen_addresses(port):
+    """Local IPv4/IPv6 addresses (hex, as in /proc/net/tcp*) listening on a port."""
+    found = []
+    for table in ('/proc/net/tcp', '/proc/net/tcp6'):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                address, hex_port = local.split(':')
+                if state == '0A' and int(hex_port, 16) == port:
+                    found.append(address)
+    return found
+
+
+def film_step(k):
+    """Step with the film at the top of its range and zero pressures: one bright view."""
+    theta = np.concatenate([np.linspace(0, 0.65, 10), np.pi - np.linspace(0, 0.65, 10)[::-1]])
+    axial = np.linspace(0.0, 0.0338, 15)
+    full = np.ones((15, 20))
+    top = DEFAULT_VALUE_RANGES['film_thickness_m'][1]
+    return StepResult(cycle=k // 72, crank_angle_deg=(k % 72) * 5.0, moft_m=top,
+                      friction_force_n=np.sin(k / 10), axial_position_m=axial, theta_rad=theta,
+                      film_thickness_m=top * full, hydrodynamic_pressure_pa=0 * full,
+                      fill_fraction=full, contact_pressure_pa=0 * full,
+                      elastic_deformation_m=0 * full)
+
+
+class Browser:
+    """Headless Chromium driven through the DevTools protocol on a pipe (fds 3 and 4)."""
+
+    def __init__(self, binary, user_data_dir):
+        """Start Chromium with the required flags and attach to a fresh page."""
+        to_child, self._to_chromium = os.pipe()
+        self._from_chromium, from_child = os.pipe()
+
+        def wire_fds():
+            a = fcntl.fcntl(to_child, fcntl.F_DUPFD, 10)
+            b = fcntl.fcntl(from_child, fcntl.F_DUPFD, 10)
+            os.dup2(a, 3)
+            os.dup2(b, 4)
+
+        flags = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+                 '--no-first-run', '--disable-background-networking',
+                 '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
+                 f'--user-data-dir={user_data_dir}', '--remote-debugging-pipe',
+                 f'--window-size={WINDOW[0]},{WINDOW[1]}', 'about:blank']
+        self.process = subprocess.Popen([binary, *flags], preexec_fn=wire_fds, close_fds=False,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        os.close(to_child)
+        os.close(from_child)
+        self._buffer, self._id = b'', 0
+        target = self.call('Target.createTarget', url='about:blank')['targetId']
+        self.session = self.call('Target.attachToTarget', targetId=target,
+                                 flatten=True)['sessionId']
+
+    def call(self, method, session=None, **params):
+        """Send one command and return its result (events are skipped)."""
+        self._id += 1
+        message = {'id': self._id, 'method': method, 'params': params}
+        if session:
+            message['sessionId'] = session
+        os.write(self._to_chromium, json.dumps(message).encode() + b'\0')
+        while True:
+            while b'\0' in self._buffer:
+                raw, self._buffer = self._buffer.split(b'\0', 1)
+                reply = json.loads(raw)
+                if reply.get('id') == self._id:
+                    if 'error' in reply:
+                        raise RuntimeError(f'{method}: {reply["error"]}')
+                    return reply['result']
+            chunk = os.read(self._from_chromium, 1 << 20)
+            if not chunk:
+                raise RuntimeError('chromium closed the debugging pipe')
+            self._buffer += chunk
+
+    def page(self, method, **params):
+        """Call a command on the attached page."""
+        return self.call(method, session=self.session, **params)
+
+    def evaluate(self, expression):
+        """Return the value of a JavaScript expression on the page."""
+        return self.page('Runtime.evaluate', expression=expression,
+                         returnByValue=True)['result'].get('value')
+
+    def screenshot(self, path):
+        """Save a PNG screenshot and return it as an (h, w, 3) uint8 array."""
+        from PIL import Image
+
+        data = base64.b64decode(self.page('Page.captureScreenshot', format='png')['data'])
+        with open(path, 'wb') as f:
+            f.write(data)
+        with Image.open(path) as image:
+            return np.asarray(image.convert('RGB'))
+
+    def close(self):
+        """Stop Chromium and close the pipes."""
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        os.close(self._to_chromium)
+        os.close(self._from_chromium)
+
+
+@pytest.fixture
+def served_sink():
+    """Serve mode on two free loopback ports, with two cycles logged and flushed."""
+    grpc_port, web_port = free_port(), free_port()
+    messages = []
+    sink = RerunSink.from_mode('serve', f'127.0.0.1:{grpc_port}:{web_port}',
+                               announce=messages.append)
+    for k in range(144):
+        sink.log_step(film_step(k), ros_time_ns=1_700_000_000_000_000_000 + k * 10**6)
+        if k % 72 == 71:
+            sink.log_cycle(CycleSummary(cycle=k // 72, fmep_pa=1e4 + k))
+    sink.flush()
+    sink.recording.flush()
+    try:
+        yield sink, grpc_port, web_port, messages
+    finally:
+        sink.close()
+
+
+def test_serve_listens_on_loopback_only_and_prints_the_url(served_sink):
+    sink, grpc_port, web_port, messages = served_sink
+    for port in (grpc_port, web_port):
+        assert listen_addresses(port) == ['0100007F'], port   # 127.0.0.1, nothing else
+    assert messages == [f'Rerun web viewer: open {sink.viewer_url}']
+    assert sink.viewer_url == (f'http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F'
+                               f'127.0.0.1%3A{grpc_port}%2Fproxy')
+
+
+def test_serve_refuses_a_busy_port():
+    with socket.socket() as busy:
+        busy.bind(('127.0.0.1', 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(OSError, match=f'127.0.0.1:{port}'):
+            RerunSink.from_mode('serve', f'127.0.0.1:{port}:{free_port()}')
+
+
+def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
+    binary = find_chromium()
+    if binary is None:
+        pytest.skip(f'no Chromium found ({", ".join(CHROMIUM_CANDIDATES)}); '
+                    f'install it with: {INSTALL_HINT}')
+    sink = served_sink[0]
+    browser = Browser(binary, tmp_path / 'chromium-profile')
+    shot = tmp_path / 'viewer.png'
+    try:
+        browser.page('Page.navigate', url=sink.viewer_url)
+        deadline = time.monotonic() + 120.0
+        while True:
+            time.sleep(3.0)
+            pixels = browser.screenshot(shot)
+            distance = np.abs(pixels.astype(int) - VIRIDIS_TOP_RGB).max(axis=2)
+            bright = int(np.count_nonzero(distance <= 12))
+            if bright >= 2000 or time.monotonic() > deadline:
+                break
+        title = browser.evaluate('document.title')
+        canvas_width = browser.evaluate('document.querySelector("canvas").width')
+    finally:
+        browser.close()
+    colours = len(np.unique(pixels.reshape(-1, 3), axis=0))
+    print(f'screenshot {shot}: {bright} film pixels, {colours} colours')
+    assert title == 'Rerun Viewer'
+    assert canvas_width >= WINDOW[0]
+    assert pixels.shape[1] == WINDOW[0]
+    assert colours > 200, 'the viewer drew no UI'
+    # The film_thickness_m view shows its whole image in viridis' top colour.
+    assert bright >= 2000, f'film image not rendered (see {shot})'
