@@ -216,3 +216,68 @@ def test_replays_a_rosbag2_directory(tmp_path, recorder):
     out, err = child.communicate(timeout=60)
     assert child.returncode == 0, err
     assert [d for t, d, _ in recorder.snapshot() if t == '/engine/cylinder_pressure'] == sent
+
+
+def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
+    """Inputs replayed into skirt_node give the states of the same inputs run offline."""
+    pytest.importorskip('skirt_ros.skirt_node', reason='skirt_node not written yet')
+    from skirt_ros.core.pressure_model import CylinderPressureModel
+    from skirt_ros.core.simulation import Simulation
+    from skirt_ros.io import messages, offline
+    from skirt_ros.io.config_file import load_sim_config
+
+    overrides = ['grid.n_axial=10', 'grid.n_circumferential=6']
+    config = load_sim_config(overrides=overrides)
+    model = CylinderPressureModel(config.engine, config.pressure_model)
+    inputs = tmp_path / 'inputs.mcap'
+    log = McapLogger(inputs)
+    log.register(offline.CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
+    log.register(offline.PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
+    for k, deg in enumerate(range(340, 431)):        # through firing TDC, 1 deg, 1000 rpm
+        t = T0_NS + round(k * 1e9 / 6000.0)
+        crank = CrankAngle(angle_deg=float(deg), speed_rpm=1000.0)
+        crank.header.stamp = messages.time_from_ns(t)
+        pressure = FluidPressure(fluid_pressure=model.pressure_pa(deg))
+        pressure.header.stamp = messages.time_from_ns(t)
+        log.write(offline.CRANK_TOPIC, crank, t)
+        log.write(offline.PRESSURE_TOPIC, pressure, t + 1)
+    log.close()
+    expected = []
+    offline.run_offline(Simulation(config), inputs,
+                        on_step=lambda req, res, summ: expected.append(res))
+
+    node = subprocess.Popen(
+        [sys.executable, '-c', 'from skirt_ros.skirt_node import main; main()',
+         '--ros-args', '-p', 'grid.n_axial:=10', '-p', 'grid.n_circumferential:=6'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    listener = rclpy.create_node('replay_state_listener', context=ros_context)
+    states = []
+    listener.create_subscription(SkirtState, '/skirt/state', states.append,
+                                 QoSProfile(depth=1000))
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(listener)
+    try:
+        deadline = time.monotonic() + 30
+        while listener.count_subscribers(offline.CRANK_TOPIC) == 0 and \
+                time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        # 90 deg at 1000 rpm is 15 ms; at --rate 0.02 it takes 0.75 s, one step per 42 ms.
+        player = replay(inputs, '--rate', '0.02')
+        deadline = time.monotonic() + 60
+        while len(states) < len(expected) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert player.wait(timeout=60) == 0
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.communicate(timeout=30)
+        finally:
+            node.kill()
+        executor.shutdown()
+        listener.destroy_node()
+    assert len(states) == len(expected)
+    for msg, result in zip(states, expected):
+        got = messages.state_msg_to_dict(msg)
+        want = messages.state_msg_to_dict(messages.step_to_state_msg(result, msg.header.stamp))
+        got.pop('solver_time_s'), want.pop('solver_time_s')
+        assert got == want, result.crank_angle_deg
