@@ -35,11 +35,22 @@ import math
 import threading
 
 FULL_CYCLE_DEG = 720.0
-REJECT_REASONS = (
-    'non_finite', 'negative_pressure', 'angle_out_of_range', 'zero_stamp',
-    'stamp_out_of_order', 'angle_backwards', 'angle_jump', 'speed_absurd',
-    'pressure_timeout',
-)
+# What happens on each bad input, as the node's warnings say it.
+POLICY = {
+    'non_finite': 'NaN or inf value: sample dropped',
+    'negative_pressure': 'negative absolute pressure: sample dropped',
+    'angle_out_of_range': 'crank angle outside [0, 720) deg: sample dropped',
+    'zero_stamp': 'header stamp is zero: sample dropped',
+    'stamp_out_of_order': 'stamp not after the previous sample: sample dropped',
+    'angle_backwards': 'crank angle went backwards: sample dropped (re-synchronizes if the '
+                       'next sample follows it)',
+    'angle_jump': 'crank angle jumped forward: sample dropped (re-synchronizes if the next '
+                  'sample follows it)',
+    'speed_absurd': 'engine speed out of range: step uses the last good speed',
+    'pressure_timeout': 'no cylinder pressure within the timeout: step uses the last good '
+                        'pressure',
+}
+REJECT_REASONS = tuple(POLICY)
 _ANGLE_EPS_DEG = 1e-9
 
 

@@ -1,0 +1,108 @@
+"""
+/diagnostics of the skirt_solver node: one DiagnosticStatus per task.
+
+Tasks: ``skirt_solver: inputs`` (rates, rejected inputs by reason), ``skirt_solver:
+solver`` (lag, dropped and skipped steps, convergence), ``skirt_solver: warm-up``
+(cycles until periodic) and ``skirt_solver: logging`` (MCAP and Rerun sinks).
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+NODE_NAME = 'skirt_solver'
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+def cycles_until_periodic(residuals, tolerance):
+    """
+    Estimate the cycles still needed before the periodic residual falls below tolerance.
+
+    0 when the last residual is below it; None when unknown (too few cycles, not decaying).
+    Assumes geometric decay, r_n = r_0 q^n, fitted to the last two residuals.
+    """
+    finite = [r for r in residuals if r is not None and math.isfinite(r)]
+    if finite and finite[-1] <= tolerance:
+        return 0
+    if len(finite) < 2 or not 0 < finite[-1] < finite[-2]:
+        return None
+    q = finite[-1] / finite[-2]
+    return max(1, math.ceil(math.log(tolerance / finite[-1]) / math.log(q)))
+
+
+def _status(task, level, message, values):
+    return DiagnosticStatus(
+        level=level, name=f'{NODE_NAME}: {task}', message=message, hardware_id=NODE_NAME,
+        values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()])
+
+
+def _text(value):
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)
+
+
+def inputs_status(stats):
+    """Report input rates and rejected inputs; WARN while inputs are rejected or missing."""
+    rejected = stats['rejected']
+    new_rejected = stats['rejected_in_period']
+    values = {'crank_angle_rate_hz': stats['crank_rate_hz'],
+              'cylinder_pressure_rate_hz': stats['pressure_rate_hz'],
+              'crank_angle_received': stats['received'].get('crank', 0),
+              'cylinder_pressure_received': stats['received'].get('pressure', 0)}
+    values.update({f'rejected.{reason}': rejected.get(reason, 0) for reason in stats['reasons']})
+    if stats['crank_rate_hz'] == 0:
+        return _status('inputs', WARN, 'no crank angle received', values)
+    if new_rejected:
+        worst = max(new_rejected, key=new_rejected.get)
+        return _status('inputs', WARN, f'{sum(new_rejected.values())} inputs rejected '
+                       f'(most: {worst})', values)
+    return _status('inputs', OK, 'receiving', values)
+
+
+def solver_status(stats):
+    """Report steps made, lag, dropped/skipped steps and convergence."""
+    values = {k: stats[k] for k in (
+        'steps_solved', 'steps_queued', 'steps_waiting_for_pressure', 'steps_dropped',
+        'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s', 'not_converged',
+        'solver_errors')}
+    if stats['solver_errors_in_period']:
+        return _status('solver', ERROR, f'solver raised: {stats["last_error"]}', values)
+    if stats['steps_dropped_in_period']:
+        return _status('solver', WARN, f'falling behind: {stats["steps_dropped_in_period"]} '
+                       'steps dropped', values)
+    if stats['not_converged_in_period']:
+        return _status('solver', WARN, f'{stats["not_converged_in_period"]} steps not '
+                       'converged', values)
+    return _status('solver', OK, 'stepping' if stats['steps_solved'] else 'waiting', values)
+
+
+def warmup_status(stats):
+    """Report cycles done, periodic residual and the estimated cycles until periodic."""
+    remaining = cycles_until_periodic(stats['periodic_residuals'], stats['periodic_tolerance'])
+    residuals = stats['periodic_residuals']
+    values = {'cycles_completed': stats['cycles_completed'],
+              'periodic_residual': residuals[-1] if residuals else math.nan,
+              'periodic_tolerance': stats['periodic_tolerance'],
+              'cycles_until_periodic': 'unknown' if remaining is None else remaining}
+    if remaining == 0:
+        return _status('warm-up', OK, 'periodic', values)
+    text = 'unknown' if remaining is None else f'about {remaining}'
+    return _status('warm-up', OK, f'warming up: {text} cycles until periodic', values)
+
+
+def logging_status(stats):
+    """Report the state of the MCAP and Rerun sinks."""
+    values = dict(stats['logging'])
+    errors = [v for k, v in values.items() if k.endswith('error') and v]
+    if errors:
+        return _status('logging', ERROR, '; '.join(errors), values)
+    return _status('logging', OK, 'ok' if values else 'off', values)
+
+
+def diagnostic_array(stats, stamp):
+    """Build the DiagnosticArray of one stats snapshot."""
+    msg = DiagnosticArray(status=[inputs_status(stats), solver_status(stats),
+                                  warmup_status(stats), logging_status(stats)])
+    msg.header.stamp = stamp
+    return msg

@@ -1,0 +1,136 @@
+"""
+ROS parameters of the nodes, declared from the core's PARAMETERS table.
+
+Each key keeps its dotted name (``grid.n_axial``), its description, unit and range
+(a FloatingPointRange / IntegerRange, plus the exact range text in
+additional_constraints); keys not marked runtime_changeable are read-only.
+"""
+
+import math
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import Parameter as RosParameter
+
+from skirt_ros.core.config import ConfigError, Parameter, PARAMETERS
+from skirt_ros.io.config_file import parse_override
+
+# Parameters of the skirt_solver node that are not simulation settings.
+SOLVER_NODE_PARAMETERS = (
+    Parameter('film_every_n_steps', 1, int, 1, 100000, low_inclusive=True,
+              description='publish /skirt/film every n solver steps',
+              runtime_changeable=True),
+    Parameter('pressure_timeout_s', 0.1, float, 0.0, 60.0, unit='s',
+              description='longest wait of a step for its cylinder pressure (crank-stream '
+                          'time); after it the step uses the last good pressure'),
+    Parameter('max_angle_jump_deg', 90.0, float, 0.0, 359.0, unit='deg',
+              description='largest forward crank-angle move between two samples; a larger '
+                          'one is rejected as a jump'),
+    Parameter('min_speed_rpm', 10.0, float, 0.0, 1e5, unit='rpm',
+              description='lowest plausible engine speed; below it the last good speed is used'),
+    Parameter('max_speed_rpm', 20000.0, float, 0.0, 1e5, unit='rpm',
+              description='highest plausible engine speed; above it the last good speed is '
+                          'used'),
+    Parameter('input_queue_size', 2000, int, 1, 1000000, low_inclusive=True,
+              description='history depth of the crank-angle and pressure subscriptions'),
+    Parameter('step_queue_size', 144, int, 1, 1000000, low_inclusive=True,
+              description='steps queued for the solver at most; when full the oldest is '
+                          'dropped (the solver steps over it)'),
+    Parameter('mcap_path', '', str,
+              description='MCAP log of inputs and outputs (empty = no log)'),
+    Parameter('mcap_log_inputs', True, bool,
+              description='also log the crank-angle and pressure inputs to the MCAP file'),
+    Parameter('rerun', 'off', str, choices=('off', 'save', 'serve', 'connect', 'spawn'),
+              description='Rerun view: off, save (.rrd file), serve, connect or spawn'),
+    Parameter('rerun_target', '', str,
+              description='Rerun target: .rrd path (save), URL (connect), host:port (serve)'),
+    Parameter('diagnostics_period_s', 1.0, float, 0.0, 60.0, unit='s',
+              description='period of /diagnostics'),
+    Parameter('warn_throttle_s', 5.0, float, 0.0, 3600.0, unit='s', low_inclusive=True,
+              description='at most one warning per bad-input reason in this time'),
+)
+
+_ROS_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+    list: ParameterType.PARAMETER_DOUBLE_ARRAY,
+}
+
+
+def descriptor(param, choices=None):
+    """Build the ParameterDescriptor of one table entry."""
+    text = param.description + (f' [{param.unit}]' if param.unit else '')
+    desc = ParameterDescriptor(
+        name=param.key, type=_ROS_TYPES[param.value_type], description=text,
+        additional_constraints=_range_text(param, choices),
+        read_only=not param.runtime_changeable)
+    low = -math.inf if param.low is None else param.low
+    high = math.inf if param.high is None else param.high
+    if param.value_type is float and (param.low is not None or param.high is not None):
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                        to_value=float(high), step=0.0)]
+    elif param.value_type is int and param.low is not None and param.high is not None:
+        desc.integer_range = [IntegerRange(from_value=int(math.ceil(low)),
+                                           to_value=int(math.floor(high)), step=1)]
+    return desc
+
+
+def _range_text(param, choices):
+    if choices:
+        return 'one of ' + ', '.join(choices)
+    return param.range_text()
+
+
+def declare(node, params, choices=None):
+    """
+    Declare params on node; return {key: value} as read (lists as Python lists).
+
+    choices maps keys to the allowed strings when they differ from the table's.
+    Raise ConfigError naming the key when a params-file or -p value has the wrong type.
+    """
+    choices = choices or {}
+    values = {}
+    for param in params:
+        default = list(param.default) if param.value_type is list else param.default
+        try:
+            value = node.declare_parameter(
+                param.key, default, descriptor(param, choices.get(param.key))).value
+        except Exception as err:  # noqa: B902 rclpy raises several unrelated types here
+            raise ConfigError(f'parameter {param.key}: {err}') from None
+        values[param.key] = list(value) if param.value_type is list else value
+    return values
+
+
+def table_for(prefixes):
+    """Return the PARAMETERS entries whose key starts with one of prefixes."""
+    return tuple(p for p in PARAMETERS if p.key.startswith(tuple(prefixes)))
+
+
+def command_line_overrides(argv, params):
+    """
+    Return the plain ``-p key:=value`` of argv's --ros-args as rclpy Parameters.
+
+    rcl lets a node's own params-file section win over a plain -p; passing these to
+    the Node as parameter_overrides makes the command line win, as users expect.
+    Integers given for float keys become floats.
+    """
+    types = {p.key: p.value_type for p in params}
+    out = []
+    in_ros_args = False
+    tokens = list(argv or ())
+    for i, token in enumerate(tokens):
+        if token == '--ros-args':
+            in_ros_args = True
+        elif token == '--':
+            in_ros_args = False
+        elif in_ros_args and token in ('-p', '--param') and i + 1 < len(tokens):
+            name, sep, raw = tokens[i + 1].partition(':=')
+            if not sep or ':' in name or name not in types:
+                continue
+            _, value = parse_override(f'{name}={raw}')
+            if types[name] is float and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            if types[name] is list:
+                value = [float(v) for v in value]
+            out.append(RosParameter(name, value=value))
+    return out

@@ -1,0 +1,330 @@
+"""
+Node skirt_solver: the piston-skirt solver stepped live by crank angle and pressure.
+
+Subscribes /engine/crank_angle (skirt_msgs/CrankAngle) and /engine/cylinder_pressure
+(sensor_msgs/FluidPressure) best effort; publishes /skirt/state every step,
+/skirt/film every film_every_n_steps steps and /skirt/cycle every cycle (reliable,
+depth 10), and /diagnostics. Callbacks only validate and queue (stepping.py holds
+the bad-input policy); the solver runs in a worker thread (solver_worker.py).
+"""
+
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import FluidPressure
+from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+
+from skirt_ros import node_diagnostics
+from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
+from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.core.simulation import Simulation
+from skirt_ros.io import messages
+from skirt_ros.io.config_file import load_oils
+from skirt_ros.node_params import command_line_overrides, declare, SOLVER_NODE_PARAMETERS
+from skirt_ros.solver_worker import SolverWorker
+from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
+
+CRANK_TOPIC = '/engine/crank_angle'
+PRESSURE_TOPIC = '/engine/cylinder_pressure'
+STATE_TOPIC = '/skirt/state'
+FILM_TOPIC = '/skirt/film'
+CYCLE_TOPIC = '/skirt/cycle'
+OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+# One callback takes at most this many queued samples, so the other topic is served too.
+DRAIN_MAX = 256
+RUNTIME_KEYS = ('oil.', 'contact.boundary_friction_coefficient', 'film_every_n_steps')
+
+
+class SkirtSolverNode(Node):
+    """Thin ROS layer over Simulation: inputs -> CrankStepper -> worker -> publishers."""
+
+    def __init__(self, argv=None):
+        """Declare parameters, build the solver, sinks, publishers and subscriptions."""
+        table = PARAMETERS + SOLVER_NODE_PARAMETERS
+        super().__init__('skirt_solver',
+                         parameter_overrides=command_line_overrides(argv, table))
+        self.oils = load_oils()
+        oil_choices = oil_name_parameter(self.oils).choices
+        values = declare(self, PARAMETERS, choices={'oil.name': oil_choices})
+        self.settings = declare(self, SOLVER_NODE_PARAMETERS)
+        self.config = SimConfig.from_flat(values, self.oils)
+        s = self.settings
+        try:
+            stepper_cfg = StepperConfig(
+                step_deg=self.config.solver.step_deg, max_angle_jump_deg=s['max_angle_jump_deg'],
+                min_speed_rpm=s['min_speed_rpm'], max_speed_rpm=s['max_speed_rpm'],
+                pressure_timeout_s=s['pressure_timeout_s'])
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
+        self.stepper = CrankStepper(stepper_cfg)
+        self.film_every_n_steps = s['film_every_n_steps']
+        self.steps_published = 0
+        self.mcap = self._open_mcap(s['mcap_path'])
+        self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
+        self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
+        self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
+        self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, OUTPUT_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.queue = StepQueue(s['step_queue_size'])
+        self.worker = SolverWorker(Simulation(self.config), self.queue, self._publish,
+                                   self._on_solver_error)
+        input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
+                               reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.crank_sub = self.create_subscription(
+            CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True)
+        self.pressure_sub = self.create_subscription(
+            FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True)
+        self._rejected_seen = {}
+        self._last_warn = {}
+        self._diag = {'t': time.monotonic(), 'received': {}, 'rejected': {},
+                      'dropped': 0, 'errors': 0, 'not_converged': 0}
+        self.create_timer(s['diagnostics_period_s'], self._publish_diagnostics)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.worker.start()
+        self.get_logger().info(
+            f'stepping every {self.config.solver.step_deg:g} deg on a '
+            f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
+            f'oil {self.config.oil.name}')
+
+    # -- sinks ---------------------------------------------------------------------------
+
+    def _open_mcap(self, path):
+        if not path:
+            return None
+        from skirt_ros.io.mcap_log import McapLogger
+        from skirt_ros.io.offline import register_topics
+        logger = McapLogger(path)
+        register_topics(logger, with_inputs=self.settings['mcap_log_inputs'])
+        self.get_logger().info(f'logging to {path}')
+        return logger
+
+    def _open_rerun(self, mode, target):
+        if mode == 'off':
+            return None
+        from skirt_ros.io.rerun_sink import RerunSink
+        try:
+            return RerunSink.from_mode(mode, target, announce=self.get_logger().info)
+        except (OSError, ValueError, RuntimeError) as err:
+            raise ConfigError(f'rerun = {mode}: {err}') from None
+
+    def close(self):
+        """Stop the worker, then finish the MCAP file and the Rerun recording."""
+        self.worker.stop()
+        if self.mcap is not None:
+            self.mcap.close()
+        if self.rerun is not None:
+            self.rerun.close()
+
+    # -- inputs (executor thread) --------------------------------------------------------
+
+    def _drain(self, sub, data, handle):
+        """Handle data, then the samples already queued on sub (fewer executor wake-ups)."""
+        handle(data)
+        for _ in range(DRAIN_MAX):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            handle(taken[0])
+
+    def _on_crank(self, data):
+        self._drain(self.crank_sub, data, self._crank_sample)
+
+    def _on_pressure(self, data):
+        self._drain(self.pressure_sub, data, self._pressure_sample)
+
+    def _crank_sample(self, data):
+        msg = deserialize_message(data, CrankAngle)
+        stamp_ns = messages.time_to_ns(msg.header.stamp)
+        self._log_input(CRANK_TOPIC, data, stamp_ns)
+        self._queue(self.stepper.add_crank(stamp_ns, msg.angle_deg, msg.speed_rpm))
+
+    def _pressure_sample(self, data):
+        msg = deserialize_message(data, FluidPressure)
+        stamp_ns = messages.time_to_ns(msg.header.stamp)
+        self._log_input(PRESSURE_TOPIC, data, stamp_ns)
+        self._queue(self.stepper.add_pressure(stamp_ns, msg.fluid_pressure))
+
+    def _log_input(self, topic, data, stamp_ns):
+        if self.mcap is not None and self.settings['mcap_log_inputs']:
+            self.mcap.write(topic, data, time.time_ns(), stamp_ns)
+
+    def _queue(self, ready):
+        for request in ready:
+            self.queue.put(request)
+        if self.stepper.rejected != self._rejected_seen:
+            self._warn_rejections()
+
+    def _warn_rejections(self):
+        """One warning per reason per warn_throttle_s, with the count since the last one."""
+        now = time.monotonic()
+        for reason, count in self.stepper.rejected.items():
+            if count == self._rejected_seen.get(reason, 0):
+                continue
+            if now - self._last_warn.get(reason, -1e9) < self.settings['warn_throttle_s']:
+                continue
+            new = count - self._last_warn.get(reason + '#', 0)
+            self._last_warn[reason], self._last_warn[reason + '#'] = now, count
+            self.get_logger().warning(f'{POLICY[reason]} ({reason}: {new} new, {count} total)')
+        self._rejected_seen = dict(self.stepper.rejected)
+
+    # -- outputs (worker thread) ---------------------------------------------------------
+
+    def _publish(self, request, result, summary):
+        """Publish and log one solver step (and the cycle it closed)."""
+        if not self.context.ok():
+            return
+        stamp = messages.time_from_ns(request.stamp_ns)
+        now_ns = time.time_ns()
+        film = self.steps_published % self.film_every_n_steps == 0
+        self.steps_published += 1
+        out = [(STATE_TOPIC, self.state_pub, messages.step_to_state_msg(result, stamp))]
+        if film:
+            out.append((FILM_TOPIC, self.film_pub, messages.step_to_film_msg(result, stamp)))
+        if summary is not None:
+            out.append((CYCLE_TOPIC, self.cycle_pub, messages.cycle_to_msg(summary, stamp)))
+        for topic, pub, msg in out:
+            try:
+                pub.publish(msg)
+            except Exception:  # noqa: B902 rclpy raises RCLError once shut down
+                return
+            if self.mcap is not None:
+                self.mcap.write(topic, msg, now_ns, request.stamp_ns)
+        if self.rerun is not None:
+            self.rerun.log_step(result, request.stamp_ns)
+            if summary is not None:
+                self.rerun.log_cycle(summary)
+
+    def _on_solver_error(self, text):
+        self.get_logger().error(f'solver: {text}; step skipped',
+                                throttle_duration_sec=self.settings['warn_throttle_s'])
+
+    # -- parameters ----------------------------------------------------------------------
+
+    def _on_set_parameters(self, params):
+        """Validate run-time changes; queue them for the worker or refuse with a reason."""
+        changes = {}
+        for param in params:
+            key = param.name
+            if not key.startswith(RUNTIME_KEYS):
+                return SetParametersResult(successful=False,
+                                           reason=f'{key} cannot change at run time')
+            value = param.value
+            try:
+                if key == 'film_every_n_steps':
+                    if not (isinstance(value, int) and value >= 1):
+                        raise ConfigError(f'{key} = {value!r}: must be an integer >= 1')
+                else:
+                    value = validated_values({key: value}, prefix=key, oils=self.oils)[key]
+            except ConfigError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+            changes[key] = value
+        try:
+            self._apply(changes)
+        except ConfigError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _apply(self, changes):
+        if 'film_every_n_steps' in changes:
+            self.film_every_n_steps = changes['film_every_n_steps']
+        oil_keys = [k for k in changes if k.startswith('oil.')]
+        if oil_keys:
+            values = {p.key: self.get_parameter(p.key).value for p in PARAMETERS
+                      if p.key.startswith('oil.')}
+            values.update({k: changes[k] for k in oil_keys})
+            oil = resolve_oil(values, self.oils)
+            self.worker.apply_later(lambda sim: sim.set_oil(oil))
+            self.get_logger().info(f'oil: {values["oil.name"]} from the next step on')
+        key = 'contact.boundary_friction_coefficient'
+        if key in changes:
+            cf = changes[key]
+            self.worker.apply_later(lambda sim: sim.set_boundary_friction_coefficient(cf))
+            self.get_logger().info(f'{key}: {cf:g} from the next step on')
+
+    # -- diagnostics ---------------------------------------------------------------------
+
+    def stats(self):
+        """Snapshot of the counters /diagnostics reports."""
+        now = time.monotonic()
+        prev = self._diag
+        dt = max(now - prev['t'], 1e-9)
+        st, w = self.stepper, self.worker
+        received = dict(st.received)
+        rejected = dict(st.rejected)
+        lag_s = 0.0
+        if w.last_stamp_ns and st.last_crank_stamp_ns:
+            lag_s = max(0.0, (st.last_crank_stamp_ns - w.last_stamp_ns) * 1e-9)
+        stats = {
+            'received': received, 'rejected': rejected, 'reasons': REJECT_REASONS,
+            'crank_rate_hz': (received.get('crank', 0) - prev['received'].get('crank', 0)) / dt,
+            'pressure_rate_hz': (received.get('pressure', 0)
+                                 - prev['received'].get('pressure', 0)) / dt,
+            'rejected_in_period': {k: v - prev['rejected'].get(k, 0)
+                                   for k, v in rejected.items()
+                                   if v > prev['rejected'].get(k, 0)},
+            'steps_solved': w.steps_solved, 'steps_queued': len(self.queue),
+            'steps_waiting_for_pressure': st.waiting_steps,
+            'steps_dropped': self.queue.steps_dropped, 'steps_skipped': st.steps_skipped,
+            'resyncs': st.resyncs, 'lag_s': lag_s, 'last_solver_time_s': w.last_solver_time_s,
+            'not_converged': w.not_converged, 'solver_errors': w.errors,
+            'last_error': w.last_error,
+            'steps_dropped_in_period': self.queue.steps_dropped - prev['dropped'],
+            'solver_errors_in_period': w.errors - prev['errors'],
+            'not_converged_in_period': w.not_converged - prev['not_converged'],
+            'cycles_completed': w.cycle_summaries,
+            'periodic_residuals': list(w.periodic_residuals),
+            'periodic_tolerance': self.config.solver.periodic_tolerance,
+            'logging': self._logging_stats(),
+        }
+        self._diag = {'t': now, 'received': received, 'rejected': rejected,
+                      'dropped': self.queue.steps_dropped, 'errors': w.errors,
+                      'not_converged': w.not_converged}
+        return stats
+
+    def _logging_stats(self):
+        out = {}
+        if self.mcap is not None:
+            status = self.mcap.status()
+            out.update({f'mcap_{k}': v for k, v in status.items()})
+        if self.rerun is not None:
+            out['rerun_steps_logged'] = self.rerun.steps_logged
+        return out
+
+    def _publish_diagnostics(self):
+        stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(node_diagnostics.diagnostic_array(self.stats(), stamp))
+
+
+def main(args=None):
+    """Run the skirt_solver node until SIGINT; exit code 2 on a configuration error."""
+    argv = sys.argv if args is None else args
+    rclpy.init(args=args)
+    node = None
+    rc = 0
+    try:
+        node = SkirtSolverNode(argv)
+        rclpy.spin(node)
+    except ConfigError as err:
+        print(f'skirt_node: {err}', file=sys.stderr, flush=True)
+        rc = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,82 @@
+"""
+The solver worker: runs Simulation.step on queued steps in its own thread.
+
+The executor thread only validates inputs and queues StepRequests; this thread
+steps the solver and hands each result to the sinks (publishers, MCAP, Rerun).
+Run-time settings (oil, boundary friction) are applied between two steps.
+"""
+
+import threading
+import time
+
+
+class SolverWorker:
+    """Consumes a StepQueue with one Simulation; on_result(request, result, summary)."""
+
+    def __init__(self, simulation, step_queue, on_result, on_error):
+        """Prepare the thread; start() runs it."""
+        self.simulation = simulation
+        self.queue = step_queue
+        self.on_result = on_result
+        self.on_error = on_error
+        self.steps_solved = 0
+        self.not_converged = 0
+        self.errors = 0
+        self.last_error = ''
+        self.last_solver_time_s = 0.0
+        self.last_stamp_ns = 0
+        self.cycle_summaries = 0
+        self.periodic_residuals = []
+        self._settings = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='skirt_solver', daemon=True)
+
+    def start(self):
+        """Start stepping."""
+        self._thread.start()
+
+    def apply_later(self, setting):
+        """Run setting(simulation) in the worker before its next step."""
+        with self._lock:
+            self._settings.append(setting)
+
+    def stop(self, timeout_s=5.0):
+        """Stop after the step in progress; True if the thread ended in time."""
+        self._stop.set()
+        self.queue.close()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
+    def _apply_settings(self):
+        with self._lock:
+            settings, self._settings = self._settings, []
+        for setting in settings:
+            setting(self.simulation)
+
+    def _run(self):
+        while not self._stop.is_set():
+            request = self.queue.get(timeout_s=0.1)
+            if request is None or self._stop.is_set():
+                continue
+            self._apply_settings()
+            t0 = time.perf_counter()
+            try:
+                result = self.simulation.step(request.crank_angle_deg,
+                                              request.cylinder_pressure_pa, request.speed_rpm)
+                summary = self.simulation.pop_cycle_summary()
+            except (ArithmeticError, ValueError, RuntimeError) as err:
+                self.errors += 1
+                self.last_error = f'step at {request.crank_angle_deg:g} deg: {err}'
+                self.on_error(self.last_error)
+                continue
+            self.last_solver_time_s = time.perf_counter() - t0
+            self.steps_solved += 1
+            self.not_converged += not result.converged
+            self.last_stamp_ns = request.stamp_ns
+            if summary is not None:
+                self.cycle_summaries += 1
+                self.periodic_residuals = (self.periodic_residuals + [
+                    summary.periodic_residual])[-10:]
+            self.on_result(request, result, summary)

@@ -1,0 +1,208 @@
+"""
+Node virtual_engine: publishes crank angle and cylinder pressure like a test bench.
+
+Samples every `resolution_deg` at `engine.speed_rpm`, paced in real time times
+`rate_factor`; the stamps are engine time (start time + k * sample period), so a
+receiver derives the configured speed from them whatever the rate factor.
+Pressure comes from the core single-zone model, or from a CSV trace
+(`pressure_trace_path`); `cycle_variation` scales the heat release of each cycle by
+1 + cycle_variation * N(0, 1) (seeded). With `cycles` > 0 it publishes that many
+cycles plus the closing sample and exits.
+"""
+
+from dataclasses import replace
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
+from skirt_msgs.msg import CrankAngle
+
+from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
+from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
+from skirt_ros.io.messages import time_from_ns
+from skirt_ros.node_params import command_line_overrides, declare, table_for
+
+CRANK_TOPIC = '/engine/crank_angle'
+PRESSURE_TOPIC = '/engine/cylinder_pressure'
+
+ENGINE_NODE_PARAMETERS = (
+    Parameter('resolution_deg', 1.0, float, 0.0, 90.0, unit='deg',
+              description='crank angle between two samples'),
+    Parameter('rate_factor', 1.0, float, 0.0, 1000.0,
+              description='engine time per wall time (1 = real time)'),
+    Parameter('cycles', 0, int, 0, 10**9, low_inclusive=True,
+              description='cycles to publish before exiting (0 = run until stopped)'),
+    Parameter('start_angle_deg', 0.0, float, 0.0, 720.0, unit='deg', low_inclusive=True,
+              high_inclusive=False, description='crank angle of the first sample'),
+    Parameter('pressure_trace_path', '', str,
+              description='CSV trace (crank angle deg, pressure Pa); empty = pressure model'),
+    Parameter('cycle_variation', 0.0, float, 0.0, 1.0, low_inclusive=True,
+              description='relative standard deviation of the heat release per cycle'),
+    Parameter('seed', 0, int, 0, 2**31 - 1, low_inclusive=True,
+              description='seed of the cycle-to-cycle variation'),
+    Parameter('wait_for_subscribers', 0, int, 0, 1000, low_inclusive=True,
+              description='start once both topics have this many subscribers'),
+    Parameter('reliable', False, bool,
+              description='publish reliable instead of best effort'),
+    Parameter('publish_period_s', 0.001, float, 0.0, 1.0, unit='s',
+              description='pacing timer period; each tick publishes the samples due'),
+)
+
+
+class EngineSchedule:
+    """Sample k of the virtual engine: stamp offset, angle, cycle and pressure (no ROS)."""
+
+    def __init__(self, speed_rpm, resolution_deg, start_angle_deg=0.0, cycles=0,
+                 pressure_for_cycle=None):
+        """Set up; pressure_for_cycle(cycle) returns an object with pressure_pa(angle)."""
+        if not speed_rpm > 0:
+            raise ConfigError(f'engine.speed_rpm = {speed_rpm!r}: must be > 0 rpm for the '
+                              'virtual engine')
+        self.speed_rpm = speed_rpm
+        self.resolution_deg = resolution_deg
+        self.start_angle_deg = start_angle_deg
+        self.sample_period_s = resolution_deg / (6.0 * speed_rpm)
+        self.n_samples = (int(round(cycles * 720.0 / resolution_deg)) + 1) if cycles else None
+        self._pressure_for_cycle = pressure_for_cycle
+        self._cycle = None
+        self._source = None
+
+    def sample(self, k):
+        """Return (offset_ns, angle_deg, cycle, pressure_pa) of sample k."""
+        travelled = self.start_angle_deg + k * self.resolution_deg
+        cycle = int(travelled // 720.0)
+        angle = travelled - 720.0 * cycle
+        if cycle != self._cycle:
+            self._cycle, self._source = cycle, self._pressure_for_cycle(cycle)
+        offset_ns = round(k * self.sample_period_s * 1e9)
+        return offset_ns, angle, cycle, float(self._source.pressure_pa(angle))
+
+
+def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0):
+    """Return pressure_for_cycle(cycle): the model (varied per cycle) or the CSV trace."""
+    if trace_path:
+        if variation > 0:
+            raise ConfigError('cycle_variation needs the pressure model; it is not applied '
+                              'to a pressure_trace_path')
+        try:
+            trace = PressureTrace.from_csv(trace_path)
+        except OSError as err:
+            raise ConfigError(f'pressure_trace_path = {trace_path!r}: {err.strerror}') from None
+        except ValueError as err:
+            raise ConfigError(f'pressure_trace_path: {err}') from None
+        return lambda cycle: trace
+    if variation == 0:
+        model = CylinderPressureModel(engine_cfg, model_cfg)
+        return lambda cycle: model
+    rng = np.random.default_rng(seed)
+
+    def varied(cycle):
+        scale = max(0.0, 1.0 + variation * float(rng.standard_normal()))
+        cfg = replace(model_cfg, heat_release_j=model_cfg.heat_release_j * scale)
+        return CylinderPressureModel(engine_cfg, cfg)
+    return varied
+
+
+class VirtualEngine(Node):
+    """Publishes CrankAngle and FluidPressure samples paced by a timer."""
+
+    def __init__(self, argv=None):
+        """Declare the parameters and set up publishers and the pacing timer."""
+        table = table_for(('engine.', 'pressure_model.'))
+        super().__init__('virtual_engine', parameter_overrides=command_line_overrides(
+            argv, table + ENGINE_NODE_PARAMETERS))
+        values = declare(self, table)
+        values.update(declare(self, ENGINE_NODE_PARAMETERS))
+        self.values = values
+        engine_cfg = EngineConfig.from_flat(values)
+        model_cfg = PressureModelConfig.from_flat(values)
+        self.schedule = EngineSchedule(
+            engine_cfg.speed_rpm, values['resolution_deg'], values['start_angle_deg'],
+            values['cycles'], pressure_source(engine_cfg, model_cfg,
+                                              values['pressure_trace_path'],
+                                              values['cycle_variation'], values['seed']))
+        reliability = (ReliabilityPolicy.RELIABLE if values['reliable']
+                       else ReliabilityPolicy.BEST_EFFORT)
+        qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
+        self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
+        self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+        self.rate_factor = values['rate_factor']
+        self.published = 0
+        self.done = False
+        self._t0_wall = None
+        self._t0_ns = None
+        self._timer = self.create_timer(values['publish_period_s'], self._tick)
+
+    def _ready(self):
+        want = self.values['wait_for_subscribers']
+        return (self.crank_pub.get_subscription_count() >= want
+                and self.pressure_pub.get_subscription_count() >= want)
+
+    def _tick(self):
+        """Publish every sample due by now."""
+        if self.done:
+            return
+        if self._t0_wall is None:
+            if not self._ready():
+                return
+            self._t0_wall = time.monotonic()
+            self._t0_ns = self.get_clock().now().nanoseconds
+            self.get_logger().info(
+                f'publishing at {self.schedule.speed_rpm:g} rpm, every '
+                f'{self.schedule.resolution_deg:g} deg, rate factor {self.rate_factor:g}')
+        engine_s = (time.monotonic() - self._t0_wall) * self.rate_factor
+        due = math.floor(engine_s / self.schedule.sample_period_s) + 1
+        if self.schedule.n_samples is not None:
+            due = min(due, self.schedule.n_samples)
+        while self.published < due:
+            self._publish(self.published)
+            self.published += 1
+        if self.schedule.n_samples is not None and self.published >= self.schedule.n_samples:
+            self.done = True
+
+    def _publish(self, k):
+        offset_ns, angle, cycle, pressure = self.schedule.sample(k)
+        stamp = time_from_ns(self._t0_ns + offset_ns)
+        crank = CrankAngle(angle_deg=angle, speed_rpm=self.schedule.speed_rpm, cycle=cycle)
+        crank.header.stamp = stamp
+        crank.header.frame_id = 'crankshaft'
+        fluid = FluidPressure(fluid_pressure=pressure, variance=0.0)
+        fluid.header.stamp = stamp
+        fluid.header.frame_id = 'cylinder'
+        self.pressure_pub.publish(fluid)
+        self.crank_pub.publish(crank)
+
+
+def main(args=None):
+    """Run the virtual engine until stopped or until its cycles are published."""
+    argv = sys.argv if args is None else args
+    rclpy.init(args=args)
+    node = None
+    rc = 0
+    try:
+        node = VirtualEngine(argv)
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        if node.done:
+            node.get_logger().info(f'published {node.published} samples; exiting')
+            time.sleep(0.5)  # let best-effort samples in flight reach the subscribers
+    except ConfigError as err:
+        print(f'virtual_engine: {err}', flush=True)
+        rc = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
