@@ -233,11 +233,11 @@ def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
     log = McapLogger(inputs)
     log.register(offline.CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
     log.register(offline.PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
-    for k, deg in enumerate(range(340, 431)):        # through firing TDC, 1 deg, 1000 rpm
+    for k, deg in enumerate(range(620, 746)):        # through the 720 deg wrap, 1 deg, 1000 rpm
         t = T0_NS + round(k * 1e9 / 6000.0)
-        crank = CrankAngle(angle_deg=float(deg), speed_rpm=1000.0)
+        crank = CrankAngle(angle_deg=float(deg % 720), speed_rpm=1000.0, cycle=deg // 720)
         crank.header.stamp = messages.time_from_ns(t)
-        pressure = FluidPressure(fluid_pressure=model.pressure_pa(deg))
+        pressure = FluidPressure(fluid_pressure=model.pressure_pa(deg % 720))
         pressure.header.stamp = messages.time_from_ns(t)
         log.write(offline.CRANK_TOPIC, crank, t)
         log.write(offline.PRESSURE_TOPIC, pressure, t + 1)
@@ -261,7 +261,7 @@ def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
         while listener.count_subscribers(offline.CRANK_TOPIC) == 0 and \
                 time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        # 90 deg at 1000 rpm is 15 ms; at --rate 0.02 it takes 0.75 s, one step per 42 ms.
+        # 125 deg at 1000 rpm is 21 ms; at --rate 0.02 it takes 1 s, one step per 42 ms.
         player = replay(inputs, '--rate', '0.02')
         deadline = time.monotonic() + 60
         while len(states) < len(expected) and time.monotonic() < deadline:
