@@ -19,6 +19,7 @@ PRESSURE_TOPIC = '/engine/cylinder_pressure'
 STATE_TOPIC = '/skirt/state'
 FILM_TOPIC = '/skirt/film'
 CYCLE_TOPIC = '/skirt/cycle'
+DIAGNOSTICS_TOPIC = '/diagnostics'
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,9 @@ def offline_steps(simulation, samples, stepper=None):
             yield sample, request, result, simulation.pop_cycle_summary()
 
 
-def register_topics(logger, with_inputs=True):
+def register_topics(logger, with_inputs=True, with_diagnostics=False):
     """Register the live node's topics (and QoS) with an McapLogger."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data, QoSProfile
     from sensor_msgs.msg import FluidPressure
     from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
@@ -83,6 +85,8 @@ def register_topics(logger, with_inputs=True):
     logger.register(STATE_TOPIC, SkirtState, output_qos)
     logger.register(FILM_TOPIC, FilmField, output_qos)
     logger.register(CYCLE_TOPIC, CycleSummary, output_qos)
+    if with_diagnostics:
+        logger.register(DIAGNOSTICS_TOPIC, DiagnosticArray, output_qos)
 
 
 def write_offline_outputs(logger, steps, samples_logged=(), *, film_every_n_steps=1,
