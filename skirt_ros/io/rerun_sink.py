@@ -1,10 +1,12 @@
 """
 Rerun sink: StepResult / CycleSummary to Rerun timelines, plots, film images and a 3-D skirt.
 
-Steps are buffered and sent with send_columns, one call per entity per batch, so a
-step costs a few list appends; see benchmarks/bench_rerun.py for the measured cost.
+Steps are buffered and sent as one Arrow record batch per batch of steps (rerun
+splits it into one chunk per entity), so a step costs a few list appends plus its
+share of the batch; benchmarks/bench_rerun.py measures it.
 """
 
+import operator
 import os
 import socket
 import subprocess
@@ -14,7 +16,9 @@ import time
 from urllib.parse import quote
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
+from rerun.chunk import Chunk
 
 from skirt_ros.core.results import CYCLE_SCALAR_NAMES, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES
 from skirt_ros.io.rerun_blueprint import (
@@ -43,6 +47,7 @@ COLORMAPS = {
 DEFAULT_SERVE = ('127.0.0.1', 9876, 9090)   # bind address, gRPC port, web viewer port
 DEFAULT_CONNECT_URL = 'rerun+http://127.0.0.1:9876/proxy'
 DEFAULT_SKIRT_RADIUS_M = 0.0415             # bore / 2 of config/skirt.yaml
+_BYTES = pa.list_(pa.field('item', pa.uint8(), nullable=False))   # rerun's ImageBuffer
 # Low-to-high pressure colours of the 3-D skirt (RGB 0-255), interpolated to 256 entries.
 _MESH_COLOR_ANCHORS = np.array(
     [[20, 20, 90], [40, 90, 200], [60, 200, 200], [240, 230, 60], [220, 40, 30]], float)
@@ -106,6 +111,25 @@ def pressure_colors(pressure_pa, value_range):
     return _MESH_LUT[index]
 
 
+def _index_field(name, arrow_type):
+    return pa.field(name, arrow_type, metadata={'rerun:kind': 'index', 'rerun:index_name': name})
+
+
+def _data_field(entity, archetype, component, component_type, arrow_type):
+    """Arrow field of one component column, with the metadata rerun's chunks carry."""
+    return pa.field(f'/{entity}:{archetype}:{component}', arrow_type, metadata={
+        'rerun:kind': 'data', 'rerun:entity_path': f'/{entity}',
+        'rerun:archetype': f'rerun.archetypes.{archetype}',
+        'rerun:component': f'{archetype}:{component}',
+        'rerun:component_type': f'rerun.components.{component_type}'})
+
+
+def _one_list_per_row(values, n_rows, list_type=None):
+    """Cut a flat arrow array into n_rows equal lists (one component batch per row)."""
+    offsets = pa.array(np.arange(n_rows + 1, dtype=np.int32) * (len(values) // n_rows))
+    return pa.ListArray.from_arrays(offsets, values, type=list_type)
+
+
 def _make_lut():
     x = np.linspace(0.0, 1.0, 256)
     xp = np.linspace(0.0, 1.0, len(_MESH_COLOR_ANCHORS))
@@ -120,7 +144,7 @@ _MESH_LUT = _make_lut()
 class RerunSink:
     """Log solver steps and cycle summaries to one Rerun recording."""
 
-    def __init__(self, recording, *, value_ranges=None, batch_steps=12, max_latency_s=0.1,
+    def __init__(self, recording, *, value_ranges=None, batch_steps=72, max_latency_s=0.1,
                  skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True):
         """Wrap a RecordingStream whose sink is set; batch_steps steps go in one send."""
         self.recording = recording
@@ -135,13 +159,27 @@ class RerunSink:
         self.skirt_radius_m = skirt_radius_m
         self.mesh = mesh
         self.viewer_url = None
+        self.steps_logged = 0
         self._web_viewer = None      # rerun --serve-web child process (serve mode)
         self._remove_on_close = None
+        self._get_scalars = operator.attrgetter(*STATE_SCALAR_NAMES)
+        # Batch buffers: rows of (crank_angle, cycle, ros_time ns), scalars and fields.
+        self._times = np.zeros((self.batch_steps, 3), np.int64)
+        self._scalars = np.zeros((self.batch_steps, len(STATE_SCALAR_NAMES)))
+        self._n_rows = 0
+        self._has_ros_time = False
         self._grid_shape = None
-        self._rows = []
-        self._field_rows = []
+        self._field_times = self._fields = None
+        self._n_field_rows = 0
         self._first_row_time = None
-        self.steps_logged = 0
+        self._scalar_fields = [
+            _data_field(f'{STATE_ROOT}/{n}', 'Scalars', 'scalars', 'Scalar',
+                        pa.list_(pa.float64())) for n in STATE_SCALAR_NAMES]
+        self._image_fields = [
+            _data_field(f'{FILM_ROOT}/{n}', 'DepthImage', 'buffer', 'ImageBuffer',
+                        pa.list_(_BYTES)) for n in FIELD_ARRAY_NAMES]
+        self._mesh_field = _data_field(SKIRT_MESH_PATH, 'Mesh3D', 'vertex_colors', 'Color',
+                                       pa.list_(pa.uint32()))
         self._log_static()
 
     @classmethod
@@ -186,20 +224,30 @@ class RerunSink:
     def log_step(self, result, ros_time_ns=None):
         """Buffer one StepResult; send the batch when it is full or old enough."""
         has_ros_time = ros_time_ns is not None
-        if self._rows and (self._rows[-1][2] is not None) != has_ros_time:
+        if self._n_rows and has_ros_time != self._has_ros_time:
             self.flush()   # a batch's rows share one set of timelines
-        times = (crank_angle_index(result.cycle, result.crank_angle_deg), int(result.cycle),
-                 ros_time_ns)
-        self._rows.append(times + (tuple(float(getattr(result, n))
-                                         for n in STATE_SCALAR_NAMES),))
+        if result.film_thickness_m.size and result.film_thickness_m.shape != self._grid_shape:
+            self.flush()
+            self._log_grid(result)
+        i = self._n_rows
+        if i == 0:
+            self._first_row_time = time.monotonic()
+            self._has_ros_time = has_ros_time
+        times = self._times[i]
+        times[0] = crank_angle_index(result.cycle, result.crank_angle_deg)
+        times[1] = result.cycle
+        times[2] = ros_time_ns if has_ros_time else 0
+        self._scalars[i] = self._get_scalars(result)
+        self._n_rows += 1
         if result.film_thickness_m.size:
-            self._buffer_fields(result, times)
+            j = self._n_field_rows
+            self._field_times[j] = times
+            for k, name in enumerate(FIELD_ARRAY_NAMES):
+                self._fields[k, j] = getattr(result, name)   # float64 -> float32 copy
+            self._n_field_rows += 1
         self.steps_logged += 1
-        now = time.monotonic()
-        if self._first_row_time is None:
-            self._first_row_time = now
-        if (len(self._rows) >= self.batch_steps
-                or now - self._first_row_time >= self.max_latency_s):
+        if (self._n_rows == self.batch_steps
+                or time.monotonic() - self._first_row_time >= self.max_latency_s):
             self.flush()
 
     def log_cycle(self, summary):
@@ -214,11 +262,11 @@ class RerunSink:
 
     def flush(self):
         """Send the buffered steps to the recording."""
-        if self._rows:
-            self._send_rows()
-        if self._field_rows:
-            self._send_fields()
-        self._rows, self._field_rows, self._first_row_time = [], [], None
+        if self._n_rows:
+            self._send_rows(self._n_rows)
+        if self._n_field_rows:
+            self._send_fields(self._n_field_rows)
+        self._n_rows = self._n_field_rows = 0
 
     def close(self):
         """Flush, finish the recording (an .rrd gets its footer) and stop the web viewer."""
@@ -241,53 +289,52 @@ class RerunSink:
             rec.log(f'{CYCLE_ROOT}/{name}', rr.SeriesPoints(names=name, marker_sizes=4.0),
                     static=True)
 
-    def _indexes(self, rows):
-        indexes = [rr.TimeColumn(CRANK_TIMELINE, sequence=[r[0] for r in rows]),
-                   rr.TimeColumn(CYCLE_TIMELINE, sequence=[r[1] for r in rows])]
-        if rows[0][2] is not None:
-            ns = np.array([r[2] for r in rows], dtype=np.int64).astype('datetime64[ns]')
-            indexes.append(rr.TimeColumn(ROS_TIMELINE, timestamp=ns))
-        return indexes
+    def _index_columns(self, times):
+        """Timeline fields and arrays of n buffered rows (ros_time only when they carry it)."""
+        fields = [_index_field(CRANK_TIMELINE, pa.int64()),
+                  _index_field(CYCLE_TIMELINE, pa.int64())]
+        arrays = [pa.array(times[:, 0].copy()), pa.array(times[:, 1].copy())]   # own memory
+        if self._has_ros_time:
+            fields.append(_index_field(ROS_TIMELINE, pa.timestamp('ns')))
+            arrays.append(pa.array(times[:, 2].astype('datetime64[ns]')))
+        return fields, arrays
 
-    def _send_rows(self):
-        indexes = self._indexes(self._rows)
-        values = np.array([r[3] for r in self._rows], dtype=np.float64)
-        for k, name in enumerate(STATE_SCALAR_NAMES):
-            self.recording.send_columns(f'{STATE_ROOT}/{name}', indexes=indexes,
-                                        columns=rr.Scalars.columns(scalars=values[:, k]))
+    def _send(self, fields, arrays):
+        """Send one record batch; rerun splits it into one chunk per entity."""
+        batch = pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields))
+        self.recording.send_chunks(Chunk.from_record_batch(batch))
 
-    def _buffer_fields(self, result, times):
-        shape = result.film_thickness_m.shape
-        if shape != self._grid_shape:
-            self.flush()
-            self._log_grid(result)
-        arrays = tuple(np.asarray(getattr(result, n), dtype=np.float32)
-                       for n in FIELD_ARRAY_NAMES)
-        self._field_rows.append((times, arrays))
+    def _send_rows(self, n):
+        fields, arrays = self._index_columns(self._times[:n])
+        values = self._scalars[:n].T.copy()   # one contiguous row per scalar
+        fields += self._scalar_fields
+        arrays += [_one_list_per_row(pa.array(v), n) for v in values]
+        self._send(fields, arrays)
 
-    def _send_fields(self):
-        rows = self._field_rows
-        indexes = self._indexes([times for times, _ in rows])
-        n = len(rows)
-        for k, name in enumerate(FIELD_ARRAY_NAMES):
-            stack = np.stack([arrays[k] for _, arrays in rows]).reshape(n, -1)
-            self.recording.send_columns(
-                f'{FILM_ROOT}/{name}', indexes=indexes,
-                columns=rr.DepthImage.columns(buffer=stack.view(np.uint8)))
+    def _send_fields(self, n):
+        fields, arrays = self._index_columns(self._field_times[:n])
+        for k in range(len(FIELD_ARRAY_NAMES)):
+            flat = self._fields[k, :n].reshape(-1).view(np.uint8)
+            arrays.append(_one_list_per_row(_one_list_per_row(pa.array(flat), n, _BYTES), n))
+        fields += self._image_fields
         if self.mesh:
             k = FIELD_ARRAY_NAMES.index('hydrodynamic_pressure_pa')
-            pressure = np.stack([arrays[k].reshape(-1)[self._mesh_index] for _, arrays in rows])
-            colors = pressure_colors(pressure.reshape(-1),
-                                     self.value_ranges['hydrodynamic_pressure_pa'])
-            columns = rr.Mesh3D.columns(vertex_colors=colors).partition(
-                [pressure[0].size] * n)
-            self.recording.send_columns(SKIRT_MESH_PATH, indexes=indexes, columns=columns)
+            pressure = self._fields[k, :n].reshape(n, -1)[:, self._mesh_index]
+            colors = pressure_colors(pressure, self.value_ranges['hydrodynamic_pressure_pa'])
+            fields.append(self._mesh_field)
+            arrays.append(_one_list_per_row(pa.array(colors.reshape(-1)), n))
+        self._send(fields, arrays)
+        # pa.array shares the numpy memory and rerun may still hold the chunk: new buffer.
+        self._fields = np.empty_like(self._fields)
 
     def _log_grid(self, result):
         """Log the static image formats, ranges, axis labels and mesh geometry of a new grid."""
         rec = self.recording
         n_axial, n_circ = result.film_thickness_m.shape
         self._grid_shape = (n_axial, n_circ)
+        self._field_times = np.zeros((self.batch_steps, 3), np.int64)
+        self._fields = np.zeros((len(FIELD_ARRAY_NAMES), self.batch_steps, n_axial, n_circ),
+                                np.float32)
         image_format = rr.components.ImageFormat(width=n_circ, height=n_axial,
                                                  channel_datatype='F32')
         labels = axis_labels(np.asarray(result.theta_rad), np.asarray(result.axial_position_m))
