@@ -40,7 +40,7 @@ DEFAULT_VALUE_RANGES = {
 COLORMAPS = {
     'film_thickness_m': 'viridis',
     'hydrodynamic_pressure_pa': 'inferno',
-    'fill_fraction': 'grayscale',
+    'fill_fraction': 'turbo',
     'contact_pressure_pa': 'magma',
     'elastic_deformation_m': 'cyantoyellow',
 }
@@ -145,7 +145,7 @@ class RerunSink:
     """Log solver steps and cycle summaries to one Rerun recording."""
 
     def __init__(self, recording, *, value_ranges=None, batch_steps=72, max_latency_s=0.1,
-                 skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True):
+                 skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True, fields_every_n_steps=1):
         """Wrap a RecordingStream whose sink is set; batch_steps steps go in one send."""
         self.recording = recording
         self.value_ranges = dict(DEFAULT_VALUE_RANGES)
@@ -158,6 +158,7 @@ class RerunSink:
         self.max_latency_s = max_latency_s
         self.skirt_radius_m = skirt_radius_m
         self.mesh = mesh
+        self.fields_every_n_steps = max(1, int(fields_every_n_steps))
         self.viewer_url = None
         self.steps_logged = 0
         self._web_viewer = None      # rerun --serve-web child process (serve mode)
@@ -226,7 +227,9 @@ class RerunSink:
         has_ros_time = ros_time_ns is not None
         if self._n_rows and has_ros_time != self._has_ros_time:
             self.flush()   # a batch's rows share one set of timelines
-        if result.film_thickness_m.size and result.film_thickness_m.shape != self._grid_shape:
+        with_fields = (result.film_thickness_m.size > 0
+                       and self.steps_logged % self.fields_every_n_steps == 0)
+        if with_fields and result.film_thickness_m.shape != self._grid_shape:
             self.flush()
             self._log_grid(result)
         i = self._n_rows
@@ -239,7 +242,7 @@ class RerunSink:
         times[2] = ros_time_ns if has_ros_time else 0
         self._scalars[i] = self._get_scalars(result)
         self._n_rows += 1
-        if result.film_thickness_m.size:
+        if with_fields:
             j = self._n_field_rows
             self._field_times[j] = times
             for k, name in enumerate(FIELD_ARRAY_NAMES):

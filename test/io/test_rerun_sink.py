@@ -251,3 +251,15 @@ def test_real_solver_steps_read_back(tmp_path):
     assert image.shape == (8, 10)
     assert_allclose(image, steps[-1].film_thickness_m, rtol=1e-6)
     assert image.min() == pytest.approx(steps[-1].moft_m, rel=1e-6)
+
+
+def test_fields_every_n_steps_thins_the_images_only(tmp_path):
+    steps = [analytic_step(k) for k in range(20)]
+    log_steps(tmp_path / 'thin.rrd', steps, fields_every_n_steps=3)
+    temporal, static = read_rrd(tmp_path / 'thin.rrd')
+    assert len(temporal['/state/moft_m']) == 20
+    rows = temporal['/film/hydrodynamic_pressure_pa']
+    assert [r['crank_angle'] for r in rows] == [5 * k for k in range(0, 20, 3)]
+    assert_array_equal(decode_image(rows[2], static, '/film/hydrodynamic_pressure_pa'),
+                       steps[6].hydrodynamic_pressure_pa.astype(np.float32))
+    assert len(temporal['/skirt/surface']) == 7
