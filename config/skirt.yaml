@@ -64,6 +64,7 @@ skirt_solver:
       n_axial: 30                   # nodes along the skirt
     solver:
       step_deg: 5.0                 # crank step of the published cadence
+      mode: converged               # converged (iterate to the tolerances) | linearized (experimental)
       substeps: 1                   # solver sub-steps inside one step
       max_iterations: 30
       pressure_tolerance: 1.0e-4    # |dP_h/P_h|

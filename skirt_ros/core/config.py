@@ -145,6 +145,9 @@ PARAMETERS = (
     # solver
     _p('solver.step_deg', 5.0, float, 0.0, 30.0, 'deg',
        'crank step of the published cadence; must divide 720'),
+    Parameter('solver.mode', 'converged', str, choices=('linearized', 'converged'),
+              description='linearized: one Newton step on the eccentricity rates per step '
+              '(sets kept feasible); converged: iterate to the tolerances'),
     _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
     _p('solver.max_iterations', 30, int, 1, 10000, '', 'coupled iterations per step',
@@ -381,6 +384,7 @@ class SolverConfig:
     """Stepper cadence and convergence (solver.*)."""
 
     step_deg: float
+    mode: str
     substeps: int
     max_iterations: int
     pressure_tolerance: float

@@ -86,6 +86,23 @@ class ReynoldsGrid:
         return 0.5 * (a[:, :-1] + a[:, 1:])
 
 
+def _shifted(w, axis, k, periodic):
+    """Array whose element i is w[i + k] along axis (zero past the ends unless periodic)."""
+    if periodic:
+        return np.roll(w, -k, axis=axis)
+    out = np.zeros_like(w)
+    if axis == 0:
+        if k > 0:
+            out[:-k] = w[k:]
+        else:
+            out[-k:] = w[:k]
+    elif k > 0:
+        out[:, :-k] = w[:, k:]
+    else:
+        out[:, -k:] = w[:, :k]
+    return out
+
+
 class Diagonals:
     """Five-point operator by its diagonals: y = d0 z + sp z(i+1) + sm z(i-1) + cp + cm."""
 
@@ -112,22 +129,14 @@ class Diagonals:
         """Operator whose column m is w_self[m] * self[:, m] + w_other[m] * other[:, m]."""
         out = Diagonals(self.grid)
         per = self.grid.periodic_s
-
-        def shifted(w, ds, dc):
-            if per:
-                return np.roll(w, (-ds, -dc), axis=(0, 1))
-            r = np.zeros_like(w)
-            n_s, n_c = w.shape
-            r[max(0, -ds):n_s - max(0, ds), max(0, -dc):n_c - max(0, dc)] = \
-                w[max(0, ds):n_s - max(0, -ds) or None, max(0, dc):n_c - max(0, -dc) or None]
-            return r
-        for name, ds, dc in (('d0', 0, 0), ('sp', 1, 0), ('sm', -1, 0), ('cp', 0, 1),
-                             ('cm', 0, -1)):
-            if dc and self.grid.n_c == 1:
+        out.d0 = self.d0 * w_self + other.d0 * w_other
+        # Row i of sp refers to column i + 1 (s), of cp to column j + 1 (c), and so on.
+        for name, axis, k in (('sp', 0, 1), ('sm', 0, -1), ('cp', 1, 1), ('cm', 1, -1)):
+            if axis == 1 and self.grid.n_c == 1:
                 continue
-            a = getattr(self, name) * shifted(w_self, ds, dc)
-            b = getattr(other, name) * shifted(w_other, ds, dc)
-            setattr(out, name, a + b)
+            ws = _shifted(w_self, axis, k, per and axis == 0)
+            wo = _shifted(w_other, axis, k, per and axis == 0)
+            setattr(out, name, getattr(self, name) * ws + getattr(other, name) * wo)
         return out
 
     def factor(self):

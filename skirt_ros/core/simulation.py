@@ -26,7 +26,7 @@ from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
 from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
 from skirt_ros.core.results import CycleSummary, StepResult
 from skirt_ros.core.reynolds import ActiveSet, DIRICHLET, NEUMANN, Problem, ReynoldsGrid
-from skirt_ros.core.reynolds import SetSystem
+from skirt_ros.core.reynolds import SetSystem, violations
 from skirt_ros.core.rheology import oil_temperature_c
 
 
@@ -37,6 +37,8 @@ def _solve_2x2(jacobian, rhs):
     Least squares where the film gives no stiffness (e.g. a massless piston on a
     fully cavitated land), so a hard step never raises.
     """
+    if not (np.all(np.isfinite(jacobian)) and np.all(np.isfinite(rhs))):
+        return np.zeros(2)
     try:
         delta = np.linalg.solve(jacobian, rhs)
         if np.all(np.isfinite(delta)):
@@ -182,24 +184,20 @@ class Simulation:
                'mu': mu, 'u_liner': u_liner, 'u_piston': u_piston, 'r_hist': r_hist, 'dt': dt,
                'a0': a0, 'ext': ext, 'conrod': conrod, 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
         tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
-        lam = self.e_rate.copy()
-        state = self._state_at(lam, ctx)
-        ctx['friction'] = state['friction']
-        converged, it = False, 0
-        while it < cfg.solver.max_iterations:
-            it += 1
-            delta = _solve_2x2(state['jacobian'], -state['residual'])
-            t, norm0 = 1.0, self._norm(state['residual'])
-            while True:   # backtracking: the sets make the balance only piecewise smooth
-                trial = self._state_at(lam + t * delta, ctx)
-                if self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0 or t < 1e-3:
-                    break
-                t *= 0.5
-            lam, state = lam + t * delta, trial
-            ctx['friction'] = state['friction']
-            if t == 1.0 and np.max(np.abs(delta)) * dt / a0 <= tol_e:
-                converged = True
+        # Start from the rates extrapolated linearly, else the last rates, else rest.
+        starts = [self.e_rate.copy(), np.zeros(2)]
+        if self._history is not None:
+            starts.insert(0, 2.0 * self.e_rate - self._history[1])
+        for lam in starts:
+            state = self._state_at(lam, ctx)
+            if 'failed' not in state:
                 break
+        if 'failed' in state:   # the lands cannot be solved: hold the piston, flag the step
+            lam, state, it, converged = self.e_rate.copy(), self._held(ctx), 0, False
+        elif cfg.solver.mode == 'linearized':
+            lam, state, it, converged = self._linearized(lam, ctx, tol_e, state)
+        else:
+            lam, state, it, converged = self._converged(lam, ctx, tol_e, state)
         h, theta = state['h'], state['theta']
         self._history = (self.e.copy(), self.e_rate.copy(), self.content_m)
         self.e, self.e_rate = e_hist + lam * (dt / a0), lam
@@ -210,17 +208,122 @@ class Simulation:
                 'theta': theta, 'p_c': state['p_c'], 'ext': ext, 'friction': state['friction'],
                 'iterations': it, 'converged': converged}
 
+    def _held(self, ctx):
+        """Fields of a step the lands could not take: the film at rest, no film pressure."""
+        h = ctx['h_base'] + ctx['g'][0] * self.e_rate[0] + ctx['g'][1] * self.e_rate[1]
+        p = np.zeros(self.grid.shape)
+        return {'h': h, 'p': p, 'theta': np.ones(self.grid.shape),
+                'p_c': self.contact.pressure_pa(h), 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
+
+    def _linearized(self, lam, ctx, tol_e, state):
+        """
+        Take one Newton step on the rates from the lands solved at lam, kept if sets hold.
+
+        The fields at the corrected rates come from superposition. When a node would
+        switch there, the lands are solved at the corrected rates and the step repeated;
+        if that stalls, the damped, converged iteration takes over.
+        """
+        for it in range(1, self.config.solver.max_iterations + 1):
+            ctx['friction'] = state['friction']
+            delta = self._limited(_solve_2x2(state['jacobian'], -state['residual']), state, ctx)
+            predicted = self._predicted(state, lam + delta, ctx)
+            # Keep the prediction when its sets hold and the balance improved (contact is
+            # non-linear, so the linear step can overshoot where the skirt touches).
+            if predicted is not None and self._norm(
+                    self._residual(lam + delta, predicted['p'] + predicted['p_c'], ctx)) \
+                    <= 0.5 * self._norm(state['residual']):
+                return lam + delta, predicted, it, True
+            # Some nodes switch at the new rates: solve there and correct once more,
+            # unless that does not reduce the imbalance.
+            trial = self._state_at(lam + delta, ctx)
+            if not self._norm(trial['residual']) < self._norm(state['residual']):
+                return self._converged(lam, ctx, tol_e, state)
+            lam, state = lam + delta, trial
+        return lam, state, it, False
+
+    def _converged(self, lam, ctx, tol_e, state):
+        """Damped Newton on the rates with exact land solves until the rates settle."""
+        ctx['friction'] = state['friction']
+        dt, a0 = ctx['dt'], ctx['a0']
+        for it in range(1, self.config.solver.max_iterations + 1):
+            delta = self._limited(_solve_2x2(state['jacobian'], -state['residual']), state, ctx)
+            t, norm0 = 1.0, self._norm(state['residual'])
+            while True:   # backtracking: the sets make the balance only piecewise smooth
+                trial = self._state_at(lam + t * delta, ctx)
+                if self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
+                    break
+                if t < 1e-3:    # no descent: stay where we are, flagged not converged
+                    return lam, state, it, False
+                t *= 0.5
+            lam, state = lam + t * delta, trial
+            ctx['friction'] = state['friction']
+            if t == 1.0 and np.max(np.abs(delta)) * dt / a0 <= tol_e:
+                return lam, state, it, True
+        return lam, state, it, False
+
+    def _predicted(self, state, lam, ctx):
+        """Fields at the rates lam by superposition from state; None if a node would switch."""
+        g = ctx['g']
+        d_lam = lam - state['lam']
+        h = ctx['h_base'] + g[0] * lam[0] + g[1] * lam[1]
+        shape = self.grid.shape
+        p, theta = np.zeros(shape), np.ones(shape)
+        for (system, z), sl, sets in zip(state['linear'], self.grid.land_slices, self.sets):
+            with np.errstate(over='ignore', invalid='ignore'):
+                p_l, th_l = system.fields(z[0] + d_lam[0] * z[1] + d_lam[1] * z[2])
+            # A cavitated node keeps its oil content while the gap changes.
+            th_l = np.where(system.cavitated, th_l * state['h'][:, sl] / h[:, sl], th_l)
+            # Accept switches below the tolerance, projected onto p >= 0, fill <= 1.
+            tol = 10.0 * self.config.solver.pressure_tolerance
+            to_cav, to_act = violations(sets.free, sets.cavitated, p_l, th_l, tol)
+            if to_cav.any() or to_act.any():
+                return None
+            p[:, sl], theta[:, sl] = np.maximum(p_l, 0.0), np.minimum(th_l, 1.0)
+        if not (np.all(np.isfinite(p)) and np.all(h > 0)):
+            return None
+        p_c = self.contact.pressure_pa(h)
+        shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'], ctx['u_piston'],
+                               ctx['conrod'])
+        return {'lam': lam, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear}
+
+    def _residual(self, lam, total_pressure_pa, ctx):
+        """Imbalance of eq. 1 at the rates lam: inertia minus all lateral loads."""
+        f_f, f_f_tan, m_f = ctx['friction'][:3]
+        ext = ctx['ext']
+        load = np.array([ext.force_n + f_f_tan + np.sum(self.w_force * total_pressure_pa),
+                         ext.moment_nm + m_f + np.sum(self.w_moment * total_pressure_pa)])
+        return ctx['mass_term'] @ lam - ctx['inertia'] - load
+
+    def _limited(self, delta, state, ctx):
+        """Scale a rate step so no film node closes by more than half its gap (trust region)."""
+        g = ctx['g']
+        dh = np.abs(g[0] * delta[0] + g[1] * delta[1])
+        ratio = float(np.max(dh / state['h']))
+        return delta if ratio <= 0.5 else delta * (0.5 / ratio)
+
     def _norm(self, residual):
         """Size of a (force, moment) residual, the moment taken over the skirt length."""
         return math.hypot(residual[0], residual[1] / self.config.piston.skirt_length_m)
 
     def _state_at(self, lam, ctx):
+        """Solve the lands at lam; a trial the lands cannot take gets an infinite residual."""
+        try:
+            with np.errstate(over='ignore', invalid='ignore'):
+                state = self._state_exact(lam, ctx)
+        except np.linalg.LinAlgError:
+            state = None
+        if state is None or not np.all(np.isfinite(state['residual'])):
+            return {'lam': lam, 'residual': np.array([np.inf, np.inf]), 'failed': True}
+        return state
+
+    def _state_exact(self, lam, ctx):
         """Lands solved exactly at the rates lam: fields, balance residual and its Jacobian."""
         g = ctx['g']
         h = ctx['h_base'] + g[0] * lam[0] + g[1] * lam[1]
         shape = self.grid.shape
         p, theta = np.zeros(shape), np.ones(shape)
         dp = np.zeros((2,) + shape)
+        linear = []
         for k, (rgrid, sl) in enumerate(zip(self.lands, self.grid.land_slices)):
             prob = Problem(rgrid, h[:, sl], ctx['mu'], ctx['u_liner'],
                            r_hist_m=ctx['r_hist'][:, sl], storage_per_s=1.0 / ctx['dt'],
@@ -232,31 +335,28 @@ class Simulation:
             sets.forget_cycles()
             for _ in range(200):
                 system = SetSystem(prob, sets.cavitated)
-                p_l, th_l = system.fields(system.factors.solve(system.b))
+                z0 = system.factors.solve(system.b)
+                p_l, th_l = system.fields(z0)
                 if sets.update(p_l, th_l) == 0:
                     break
             p[:, sl], theta[:, sl] = p_l, th_l
-            # Pressure per unit rate at this set (superposition), for the Jacobian.
+            # Solution per unit rate at this set (superposition), for the Jacobian.
             z = system.factors.solve(np.stack([system.film_rhs(g[0][:, sl]),
                                                system.film_rhs(g[1][:, sl])]))
             scale = prob.p_scale * system.active
             dp[0][:, sl], dp[1][:, sl] = z[0] * scale, z[1] * scale
+            linear.append((system, (z0, z[0], z[1])))
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
                                ctx['u_piston'], ctx['conrod'])
-        f_f, f_f_tan, m_f = ctx['friction'][:3]
-        ext = ctx['ext']
-        total = p + p_c
-        load = np.array([ext.force_n + f_f_tan + np.sum(self.w_force * total),
-                         ext.moment_nm + m_f + np.sum(self.w_moment * total)])
-        residual = ctx['mass_term'] @ lam - ctx['inertia'] - load
+        residual = self._residual(lam, p + p_c, ctx)
         d_load = np.empty((2, 2))
         for j in (0, 1):
             d_total = dp[j] + dpc_dh * g[j]
             d_load[0, j] = np.sum(self.w_force * d_total)
             d_load[1, j] = np.sum(self.w_moment * d_total)
-        return {'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
-                'residual': residual, 'jacobian': ctx['mass_term'] - d_load}
+        return {'lam': lam, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
+                'residual': residual, 'jacobian': ctx['mass_term'] - d_load, 'linear': linear}
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
         """Axial friction on the piston (+x): film shear and boundary contact, with moments."""

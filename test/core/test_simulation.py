@@ -89,9 +89,10 @@ def test_cycle_summary_integrates_the_steps():
 
 def test_fields_obey_complementarity_and_bounds():
     """Every published field: p >= 0, 0 <= fill <= 1, p (1 - fill) = 0, h > 0."""
-    cfg = small_config()
+    cfg = SimConfig.from_flat({'grid.n_axial': 12, 'grid.n_circumferential': 8})
     pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
-    for r in run_steps(Simulation(cfg), 72, pressure):
+    # Through firing TDC, where the skirt touches the bore.
+    for r in run_steps(Simulation(cfg), 90, pressure):
         p, fill = r.hydrodynamic_pressure_pa, r.fill_fraction
         assert np.all(p >= -1e-6 * max(p.max(), 1.0))
         assert np.all((fill >= 0) & (fill <= 1 + 1e-9))

@@ -1,0 +1,102 @@
+"""
+Grid and time-step convergence of the cycle results (a table anyone can rerun).
+
+Two studies from the same configuration: grids coarse / default / fine at the
+configured step, and steps of 5, 2.5 and 1 deg (solver sub-steps inside the
+5 deg cadence) on the default grid. Each case runs until periodic; the table
+gives each figure and its difference from the finest case of its study.
+"""
+
+from concurrent.futures import ProcessPoolExecutor
+import json
+import sys
+
+from skirt_ros.cli.sim import add_config_arguments, config_from_args, pressure_from_args
+from skirt_ros.core.config import ConfigError
+from skirt_ros.core.runner import run_cycles
+
+FIGURES = ('min_moft_m', 'max_hydrodynamic_pressure_pa', 'mean_power_loss_w', 'fmep_pa')
+
+
+def add_arguments(parser):
+    """Add the options of `skirt convergence`."""
+    add_config_arguments(parser)
+    parser.add_argument('--grid-factors', default='0.5,1,2',
+                        help='grid refinement factors of the grid study (default 0.5,1,2)')
+    parser.add_argument('--substeps', default='1,2,5',
+                        help='sub-steps per cadence step of the time study (default 1,2,5)')
+    parser.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
+    parser.add_argument('--json', metavar='PATH', help='write the table as JSON')
+    parser.add_argument('--markdown', metavar='PATH', help='write the table as Markdown')
+
+
+def _case(args):
+    """Run one case until periodic; return its last-cycle figures."""
+    config, pressure, label, study = args
+    result = run_cycles(config, pressure, until_periodic=True)
+    last = result.cycles[-1]
+    row = {'study': study, 'case': label, 'cycles': len(result.cycles),
+           'periodic': bool(last.periodic), 'steps_per_second': result.steps_per_second}
+    row.update({k: float(getattr(last, k)) for k in FIGURES})
+    return row
+
+
+def _cases(base, pressure, grid_factors, substeps):
+    """(config, pressure, label, study) of every case."""
+    cases = []
+    for f in grid_factors:
+        nc = max(4, int(round(base.grid.n_circumferential * f)))
+        na = max(4, int(round(base.grid.n_axial * f)))
+        cfg = base.updated({'grid.n_circumferential': nc, 'grid.n_axial': na})
+        cases.append((cfg, pressure, f'grid {na} x {2 * nc}', 'grid'))
+    for n in substeps:
+        cfg = base.updated({'solver.substeps': n})
+        step = base.solver.step_deg / n
+        cases.append((cfg, pressure, f'step {step:g} deg', 'time'))
+    return cases
+
+
+def _with_differences(rows):
+    """Add each figure's relative difference from the finest case of its study."""
+    for study in ('grid', 'time'):
+        group = [r for r in rows if r['study'] == study]
+        finest = group[-1]
+        for r in group:
+            for k in FIGURES:
+                r[f'{k}_rel_diff'] = (r[k] - finest[k]) / abs(finest[k]) if finest[k] else 0.0
+    return rows
+
+
+def markdown(rows):
+    """Return the table as Markdown."""
+    head = '| study | case | cycles | ' + ' | '.join(FIGURES) + ' |'
+    lines = [head, '|' + '---|' * (3 + len(FIGURES))]
+    for r in rows:
+        cells = [f"{r[k]:.4g} ({100 * r[k + '_rel_diff']:+.2f} %)" for k in FIGURES]
+        lines.append(f"| {r['study']} | {r['case']} | {r['cycles']} | " + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+def run(args):
+    """Run `skirt convergence`; print the table."""
+    try:
+        base = config_from_args(args)
+        pressure = pressure_from_args(args, base)
+        grid_factors = [float(x) for x in args.grid_factors.split(',')]
+        substeps = [int(x) for x in args.substeps.split(',')]
+        cases = _cases(base, pressure, grid_factors, substeps)
+    except (ConfigError, ValueError, OSError) as err:
+        print(f'skirt convergence: {err}', file=sys.stderr)
+        return 2
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        rows = _with_differences(list(pool.map(_case, cases)))
+    table = markdown(rows)
+    print(table)
+    print('\ncommand: skirt convergence ' + ' '.join(sys.argv[2:]))
+    if args.json:
+        with open(args.json, 'w') as f:
+            json.dump(rows, f, indent=1)
+    if args.markdown:
+        with open(args.markdown, 'w') as f:
+            f.write(table + '\n')
+    return 0
