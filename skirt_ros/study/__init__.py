@@ -1,0 +1,1 @@
+"""The paper's parameter studies: cases, parallel runs, a result cache, tables and plots."""

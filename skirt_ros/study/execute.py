@@ -1,0 +1,194 @@
+"""
+Run the cases of a study: in this process, on a local process pool, or on Dask.
+
+run_case is the unit of work (a plain function of a Case, so any executor can ship
+it); run_cases looks every case up in the cache first, runs the others on the
+chosen backend, stores each result as it arrives and reports progress.
+"""
+
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+import multiprocessing
+import os
+import time
+
+import numpy as np
+
+from skirt_ros.cli.sim import make_simulation
+from skirt_ros.core.results import STATE_SCALAR_NAMES
+from skirt_ros.core.runner import run_cycles
+from skirt_ros.study.progress import CaseProgress
+
+# Per-step series of the last cycle: every SkirtState scalar, plus the skirt's normal
+# load (hydrodynamic + contact, the W of the Stribeck number and friction coefficient).
+SERIES_NAMES = STATE_SCALAR_NAMES + ('normal_load_n',)
+# Film fields kept per step of the last cycle when a case asks for them.
+FIELD_NAMES = ('film_thickness_m', 'fill_fraction')
+POLL_S = 0.2
+
+
+class StudyError(RuntimeError):
+    """Some cases of a study failed; the message names each one and its error."""
+
+
+class SchedulerError(ValueError):
+    """The Dask scheduler given with --scheduler cannot be reached."""
+
+
+@dataclass
+class CaseResult:
+    """What a study keeps of one run: cycle summaries, last-cycle series and fields."""
+
+    key: str
+    label: str
+    converged: bool
+    cycles: list
+    series: dict
+    fields: dict = None
+    wall_s: float = 0.0
+    from_cache: bool = False
+
+    @property
+    def summary(self):
+        """Return the last cycle's summary, a dict of CycleSummary fields."""
+        return self.cycles[-1]
+
+
+def run_case(case):
+    """Run one case from a fresh Simulation, exactly as `skirt sim` does; return its result."""
+    t0 = time.perf_counter()
+    config = case.config()
+    sim = make_simulation(config)
+    run = run_cycles(config, case.pressure_source(config), cycles=case.cycles,
+                     until_periodic=case.until_periodic, simulation=sim)
+    steps = run.last_cycle
+    series = {name: np.array([float(getattr(s, name)) for s in steps])
+              for name in STATE_SCALAR_NAMES}
+    series['normal_load_n'] = np.array(
+        [sim.grid.integrate(s.hydrodynamic_pressure_pa + s.contact_pressure_pa)
+         for s in steps])
+    fields = None
+    if case.keep_fields:
+        fields = {name: np.stack([getattr(s, name) for s in steps]) for name in FIELD_NAMES}
+        fields['axial_position_m'] = np.asarray(steps[0].axial_position_m, dtype=float)
+        fields['theta_rad'] = np.asarray(steps[0].theta_rad, dtype=float)
+    return CaseResult(key=case.key(), label=case.label, converged=run.converged,
+                      cycles=[asdict(c) for c in run.cycles], series=series, fields=fields,
+                      wall_s=time.perf_counter() - t0)
+
+
+def default_jobs():
+    """Return the number of cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def _run_serial(cases):
+    for index, case in enumerate(cases):
+        try:
+            yield index, run_case(case), None
+        except Exception as err:  # noqa: B902 - reported per case, the others go on
+            yield index, None, err
+
+
+def _poll(futures, progress):
+    """Yield (index, result, error) as futures finish, refreshing the progress bar."""
+    pending = dict(futures)
+    while pending:
+        done = [f for f in pending if f.done()]
+        if not done:
+            progress.refresh()
+            time.sleep(POLL_S)
+            continue
+        for future in done:
+            index = pending.pop(future)
+            try:
+                yield index, future.result(), None
+            except Exception as err:  # noqa: B902 - reported per case, the others go on
+                yield index, None, err
+
+
+def _one_blas_thread():
+    """Pool worker initialiser: BLAS on one thread, the parallelism is over cases."""
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1)
+
+
+def _run_pool(cases, jobs, progress):
+    # forkserver: workers fork from a clean, single-threaded server that has already
+    # imported the solver, so they start fast and never inherit the caller's threads.
+    context = multiprocessing.get_context('forkserver')
+    context.set_forkserver_preload(['skirt_ros.study.execute'])
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                             initializer=_one_blas_thread) as pool:
+        futures = {pool.submit(run_case, case): i for i, case in enumerate(cases)}
+        yield from _poll(futures, progress)
+
+
+def connect(address, timeout_s=10.0):
+    """Return a distributed.Client of the scheduler at address; SchedulerError if not."""
+    from distributed import Client
+    try:
+        return Client(address, timeout=f'{timeout_s}s', set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise SchedulerError(f'--scheduler {address}: cannot connect to a Dask scheduler '
+                             f'({err})') from None
+
+
+def _run_dask(cases, address, progress):
+    client = connect(address)
+    try:
+        futures = {}
+        for i, case in enumerate(cases):
+            futures[client.submit(run_case, case, key=f'skirt-case-{case.key()}',
+                                  pure=False)] = i
+        yield from _poll(futures, progress)
+    finally:
+        client.close()
+
+
+def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
+    """
+    Return the CaseResult of every case, in order, computing only the cache misses.
+
+    jobs = 1 runs in this process, jobs > 1 on a local process pool, and a scheduler
+    address on that Dask cluster. A result is cached as soon as it arrives, so an
+    interrupted study resumes. Raises StudyError after the others finished if any
+    case failed.
+    """
+    progress = progress or CaseProgress(len(cases), 'study', enabled=False)
+    results = [None] * len(cases)
+    todo = []
+    for index, case in enumerate(cases):
+        hit = cache.load(case) if cache is not None else None
+        if hit is not None:
+            results[index] = hit
+            progress.done(case.label, cached=True)
+        else:
+            todo.append(index)
+    missing = [cases[i] for i in todo]
+    if not missing:
+        backend = iter(())
+    elif scheduler:
+        backend = _run_dask(missing, scheduler, progress)
+    elif jobs > 1 and len(missing) > 1:
+        backend = _run_pool(missing, min(jobs, len(missing)), progress)
+    else:
+        backend = _run_serial(missing)
+    failures = []
+    for k, result, error in backend:
+        case = missing[k]
+        if error is not None:
+            failures.append(f'{case.label}: {type(error).__name__}: {error}')
+            progress.done(case.label, failed=True)
+            continue
+        if cache is not None:
+            cache.store(case, result)
+        results[todo[k]] = result
+        progress.done(case.label)
+    progress.close()
+    if failures:
+        raise StudyError(f'{len(failures)} of {len(cases)} cases failed: ' + '; '.join(failures))
+    return results
