@@ -6,14 +6,17 @@ splits it into one chunk per entity), so a step costs a few list appends plus it
 share of the batch; benchmarks/bench_rerun.py measures it.
 """
 
+import json
 import operator
 import os
+import shutil
 import socket
 import subprocess
 import sys
 import tempfile
 import time
 from urllib.parse import quote
+import uuid
 
 import numpy as np
 import pyarrow as pa
@@ -279,6 +282,7 @@ class RerunSink:
         if self._web_viewer is not None:
             self._web_viewer.terminate()
             self._web_viewer.wait(timeout=10)
+            shutil.rmtree(self._web_viewer.private_home, ignore_errors=True)
             self._web_viewer = None
         if self._remove_on_close and os.path.exists(self._remove_on_close):
             os.remove(self._remove_on_close)
@@ -359,13 +363,30 @@ def serve_web_viewer(host, grpc_port, web_port, timeout_s=20.0):
     """Start `rerun --serve-web` bound to host, showing the gRPC server; return the process."""
     command = [rerun_cli_path(), '--serve-web', '--bind', host,
                '--web-viewer-port', str(web_port), f'rerun+http://{host}:{grpc_port}/proxy']
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=sys.stderr)
+    home = tempfile.mkdtemp(prefix='skirt_rerun_cli_')
+    process = subprocess.Popen(command, env=private_rerun_env(home),
+                               stdout=subprocess.DEVNULL, stderr=sys.stderr)
+    process.private_home = home   # removed by RerunSink.close()
     try:
         wait_for_port(host, web_port, timeout_s)
     except TimeoutError:
         process.terminate()
+        shutil.rmtree(home, ignore_errors=True)
         raise
     return process
+
+
+def private_rerun_env(home):
+    """Environment for a rerun CLI child: its own config and data dirs, analytics off."""
+    config, data = os.path.join(home, 'config'), os.path.join(home, 'data')
+    path = os.path.join(config, 'rerun', 'analytics.json')
+    os.makedirs(os.path.dirname(path))
+    # The layout `rerun analytics disable` writes; rerun replaces a file it cannot read.
+    with open(path, 'w') as f:
+        json.dump({'analytics_enabled': False, 'analytics_id': uuid.uuid4().hex,
+                   'metadata': {}, 'config_file_path': path,
+                   'data_dir_path': os.path.join(data, 'rerun', 'analytics')}, f)
+    return dict(os.environ, XDG_CONFIG_HOME=config, XDG_DATA_HOME=data)
 
 
 def land_gaps(theta_rad):

@@ -13,7 +13,7 @@ from skirt_ros.core.results import (
     CYCLE_SCALAR_NAMES, CycleSummary, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES, StepResult)
 from skirt_ros.io.rerun_sink import (
     crank_angle_index, DEFAULT_VALUE_RANGES, parse_serve_target, pressure_colors,
-    rerun_cli_path, RerunSink, skirt_mesh)
+    private_rerun_env, rerun_cli_path, RerunSink, skirt_mesh)
 
 N_AXIAL, N_LAND = 5, 4
 THETA_S = math.radians(37.5)
@@ -197,6 +197,7 @@ def test_rrd_verify_passes_and_blueprint_is_stored(tmp_path):
     sink.log_cycle(CycleSummary(cycle=0, fmep_pa=1.0))
     sink.close()
     done = subprocess.run([rerun_cli_path(), 'rrd', 'verify', str(path)],
+                          env=private_rerun_env(tmp_path / 'cli-home'),
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
     reader = RrdReader(path)

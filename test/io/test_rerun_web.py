@@ -85,6 +85,8 @@ class Browser:
         flags = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
                  '--no-first-run', '--disable-background-networking',
                  '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
+                 # Only loopback: no name resolves, so the page cannot call anywhere else.
+                 '--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1',
                  f'--user-data-dir={user_data_dir}', '--remote-debugging-pipe',
                  f'--window-size={WINDOW[0]},{WINDOW[1]}', 'about:blank']
         self.process = subprocess.Popen([binary, *flags], preexec_fn=wire_fds, close_fds=False,
@@ -173,6 +175,18 @@ def test_serve_listens_on_loopback_only_and_prints_the_url(served_sink):
     assert messages == [f'Rerun web viewer: open {sink.viewer_url}']
     assert sink.viewer_url == (f'http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F'
                                f'127.0.0.1%3A{grpc_port}%2Fproxy')
+
+
+def test_web_viewer_child_runs_with_private_config_and_analytics_off(served_sink):
+    sink = served_sink[0]
+    home = sink._web_viewer.private_home
+    with open(os.path.join(home, 'config', 'rerun', 'analytics.json')) as f:
+        assert json.load(f)['analytics_enabled'] is False
+    with open(f'/proc/{sink._web_viewer.pid}/environ', 'rb') as f:
+        environ = dict(item.split(b'=', 1) for item in f.read().split(b'\0') if b'=' in item)
+    assert environ[b'XDG_CONFIG_HOME'] == os.path.join(home, 'config').encode()
+    sink.close()
+    assert not os.path.exists(home)
 
 
 def test_serve_refuses_a_busy_port():
