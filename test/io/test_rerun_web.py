@@ -10,6 +10,7 @@ import fcntl
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -18,7 +19,8 @@ import numpy as np
 import pytest
 
 from skirt_ros.core.results import CycleSummary, StepResult
-from skirt_ros.io.rerun_sink import DEFAULT_VALUE_RANGES, RerunSink
+from skirt_ros.io.rerun_sink import (
+    DEFAULT_VALUE_RANGES, private_rerun_env, rerun_cli_path, RerunSink, wait_for_port)
 
 CHROMIUM_CANDIDATES = ('/usr/lib/chromium/chromium', 'chromium-headless-shell', 'chromium')
 INSTALL_HINT = 'apt-get install -y chromium'
@@ -187,6 +189,35 @@ def test_web_viewer_child_runs_with_private_config_and_analytics_off(served_sink
     assert environ[b'XDG_CONFIG_HOME'] == os.path.join(home, 'config').encode()
     sink.close()
     assert not os.path.exists(home)
+
+
+@pytest.mark.filterwarnings('ignore:RRD file has no footer')   # the server stopped by SIGINT
+def test_connect_mode_streams_every_step_to_a_grpc_server(tmp_path):
+    from rerun.chunk import RrdReader
+
+    port, path = free_port(), tmp_path / 'received.rrd'
+    server = subprocess.Popen(
+        [rerun_cli_path(), '--serve-grpc', '--bind', '127.0.0.1', '--port', str(port),
+         '--save', str(path)], env=private_rerun_env(tmp_path / 'cli-home'),
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for_port('127.0.0.1', port)
+        sink = RerunSink.from_mode('connect', f'rerun+http://127.0.0.1:{port}/proxy',
+                                   batch_steps=4)
+        for k in range(10):
+            sink.log_step(film_step(k))
+        sink.close()
+        time.sleep(1.0)   # the server writes what it received
+    finally:
+        server.send_signal(signal.SIGINT)
+        server.wait(timeout=20)
+    values = {}
+    for chunk in RrdReader(path).stream():
+        if chunk.entity_path == '/state/friction_force_n' and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            values.update(zip(batch.column('crank_angle').to_pylist(),
+                              batch.column('Scalars:scalars').to_pylist()))
+    assert values == {5 * k: [film_step(k).friction_force_n] for k in range(10)}
 
 
 def test_serve_refuses_a_busy_port():
