@@ -264,3 +264,32 @@ def test_fields_every_n_steps_thins_the_images_only(tmp_path):
     assert_array_equal(decode_image(rows[2], static, '/film/hydrodynamic_pressure_pa'),
                        steps[6].hydrodynamic_pressure_pa.astype(np.float32))
     assert len(temporal['/skirt/surface']) == 7
+
+
+def test_default_blueprint_lays_out_every_view_on_the_crank_angle_timeline(tmp_path):
+    path = tmp_path / 'layout.rrd'
+    RerunSink.from_mode('save', str(path), value_ranges={'fill_fraction': (0.2, 1.0)}).close()
+    reader = RrdReader(path)
+    views, queries, timeline = {}, {}, None
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if 'ViewBlueprint:display_name' in names:
+            views[chunk.entity_path] = (batch.column('ViewBlueprint:display_name')[-1][0],
+                                        batch.column('ViewBlueprint:class_identifier')[-1][0])
+        if 'ViewContents:query' in names:
+            queries[chunk.entity_path.rsplit('/', 1)[0]] = batch.column(
+                'ViewContents:query')[-1].as_py()
+        if 'TimePanelBlueprint:timeline' in names:
+            timeline = batch.column('TimePanelBlueprint:timeline')[-1][0].as_py()
+    kinds = {name.as_py(): kind.as_py() for name, kind in views.values()}
+    assert timeline == 'crank_angle'
+    assert list(kinds.values()).count('TimeSeries') == 8 + 4
+    assert kinds['fill_fraction [0.2 .. 1]'] == '2D'
+    assert kinds['film_thickness_m [0 .. 6e-05]'] == '2D'
+    assert list(kinds.values()).count('3D') == 1 and list(kinds.values()).count('TextLog') == 1
+    by_name = {views[path][0].as_py(): query for path, query in queries.items()
+               if path in views}
+    assert by_name['friction force [N]'] == [
+        '/state/friction_force_n', '/state/hydrodynamic_friction_force_n',
+        '/state/contact_friction_force_n']
