@@ -239,20 +239,21 @@ def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
     shot = tmp_path / 'viewer.png'
     try:
         browser.page('Page.navigate', url=sink.viewer_url)
-        deadline = time.monotonic() + 120.0
+        start = time.monotonic()
         while True:
-            time.sleep(3.0)
+            time.sleep(1.0)
             pixels = browser.screenshot(shot)
             distance = np.abs(pixels.astype(int) - VIRIDIS_TOP_RGB).max(axis=2)
             bright = int(np.count_nonzero(distance <= 12))
-            if bright >= 2000 or time.monotonic() > deadline:
+            if bright >= 2000 or time.monotonic() - start > 120.0:
                 break
         title = browser.evaluate('document.title')
         canvas_width = browser.evaluate('document.querySelector("canvas").width')
     finally:
         browser.close()
     colours = len(np.unique(pixels.reshape(-1, 3), axis=0))
-    print(f'screenshot {shot}: {bright} film pixels, {colours} colours')
+    print(f'screenshot {shot} after {time.monotonic() - start:.1f} s: {bright} film pixels, '
+          f'{colours} colours')
     assert title == 'Rerun Viewer'
     assert canvas_width >= WINDOW[0]
     assert pixels.shape[1] == WINDOW[0]
