@@ -24,9 +24,10 @@ Bad input (the policy per case; each case counts under its reason):
 - ``speed_absurd``: speed (from the message, or derived from the angle rate
   when the message says <= 0) outside [min_speed_rpm, max_speed_rpm]: the step
   uses the last good speed, or is skipped when there is none.
-- ``pressure_timeout``: no pressure sample at or after the step's stamp within
-  `pressure_timeout_s`: the step uses the last good pressure, or is skipped
-  when no pressure ever arrived.
+- ``pressure_timeout``: no pressure sample within `pressure_timeout_s` of the
+  step's stamp (none arrived since, or the samples around it are further apart
+  than that): the step uses the last good pressure from before the gap, or is
+  skipped when no pressure ever arrived.
 """
 
 from collections import Counter, deque
@@ -265,8 +266,13 @@ class CrankStepper:
             self._pressure.popleft()
         return self._release(None)
 
-    def _pressure_at(self, stamp_ns):
-        """Pressure interpolated at stamp_ns, or None when no later sample is there yet."""
+    def _pressure_at(self, stamp_ns, timeout_ns):
+        """
+        Return (pressure, source) at stamp_ns, or None when no later sample is there yet.
+
+        Interpolated between the bracketing samples ('measured'); across a gap longer
+        than the timeout, the sample before the gap ('last_good').
+        """
         buf = self._pressure
         if not buf or buf[-1][0] < stamp_ns:
             return None
@@ -274,9 +280,11 @@ class CrankStepper:
             buf.popleft()
         t0, p0 = buf[0]
         if t0 >= stamp_ns or len(buf) == 1:
-            return p0
+            return p0, 'measured' if t0 - stamp_ns <= timeout_ns else 'last_good'
         t1, p1 = buf[1]
-        return p0 + (p1 - p0) * ((stamp_ns - t0) / (t1 - t0))
+        if t1 - t0 > timeout_ns:
+            return p0, 'last_good'
+        return p0 + (p1 - p0) * ((stamp_ns - t0) / (t1 - t0)), 'measured'
 
     def _release(self, crank_stamp_ns):
         """Pop the waiting steps whose pressure is known or has timed out."""
@@ -284,13 +292,14 @@ class CrankStepper:
         timeout_ns = self.config.pressure_timeout_s * 1e9
         while self._waiting:
             k, angle, stamp, speed, speed_source = self._waiting[0]
-            pressure = self._pressure_at(stamp)
-            source = 'measured'
-            if pressure is None:
+            paired = self._pressure_at(stamp, timeout_ns)
+            if paired is None:
                 if crank_stamp_ns is None or crank_stamp_ns - stamp <= timeout_ns:
                     break
+                paired = (self._last_good_pressure_pa, 'last_good')
+            pressure, source = paired
+            if source == 'last_good':
                 self.rejected['pressure_timeout'] += 1
-                pressure, source = self._last_good_pressure_pa, 'last_good'
             self._waiting.popleft()
             if pressure is None:
                 self.steps_skipped += 1

@@ -205,6 +205,27 @@ def test_missing_pressure_times_out_and_uses_the_last_good_value():
     assert st.waiting_steps == 12  # 45..100 deg: not timed out yet
 
 
+def test_pressure_gap_longer_than_the_timeout_is_not_interpolated():
+    cfg = StepperConfig(pressure_timeout_s=0.01)  # 60 deg at 1000 rpm
+    st = CrankStepper(cfg)
+    steps = run(st, 0.0, 11, pressure=lambda t: 1e5)  # pressure up to 10 deg
+    for i in range(11, 50):  # crank only, not yet timed out
+        steps += st.add_crank(stamp(i), float(i), RPM)
+    assert len(steps) == 3
+    steps += st.add_pressure(stamp(50), 9e5)  # the gap 10..50 deg is 6.7 ms: interpolated
+    assert [s.cylinder_pressure_pa for s in steps[3:]] == pytest.approx(
+        [1e5 + 8e5 * (a - 10) / 40 for a in (15, 20, 25, 30, 35, 40, 45)], rel=1e-6)
+    for i in range(50, 201):
+        steps += st.add_crank(stamp(i), float(i), RPM)
+    n = len(steps)
+    steps += st.add_pressure(stamp(201), 2e6)  # gap 50..201 deg = 25 ms > 10 ms
+    late = steps[n:]
+    assert [s.crank_angle_deg for s in late][-1] == 200.0
+    assert all(s.cylinder_pressure_pa == 9e5 and s.pressure_source == 'last_good'
+               for s in late)
+    assert st.rejected['pressure_timeout'] == (200 - 55) // 5 + 1
+
+
 def test_pressure_buffer_and_waiting_steps_stay_bounded():
     cfg = StepperConfig(pressure_buffer_size=64)
     st = CrankStepper(cfg)
