@@ -78,6 +78,8 @@ skirt_solver:
       wall_thickness_m: 0.004
       matrix_path: ""
       rank: 0                       # 0 = dense compliance
+      relaxation: 0.5               # starting under-relaxation of h_e (Aitken-adapted)
+      max_iterations: 50            # deformation iterations per step at most
       cache_dir: ""
 virtual_engine:
   ros__parameters:

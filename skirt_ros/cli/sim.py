@@ -1,6 +1,5 @@
 """Run the skirt solver over whole engine cycles, without ROS, and report per cycle."""
 
-from dataclasses import asdict
 import json
 import sys
 
@@ -51,9 +50,13 @@ def pressure_from_args(args, config):
 
 def make_simulation(config):
     """Build a Simulation with the compliance operator the configuration asks for."""
+    el = config.elastic
     sim = Simulation(config)
-    sim.compliance = make_compliance(sim.grid, pin_to_skirt_top_m=config.piston.
-                                     pin_to_skirt_top_m, **asdict(config.elastic))
+    sim.compliance = make_compliance(
+        sim.grid, enabled=el.enabled, youngs_modulus_pa=el.youngs_modulus_pa,
+        poisson_ratio=el.poisson_ratio, wall_thickness_m=el.wall_thickness_m,
+        matrix_path=el.matrix_path, rank=el.rank, cache_dir=el.cache_dir,
+        pin_to_skirt_top_m=config.piston.pin_to_skirt_top_m)
     return sim
 
 

@@ -171,6 +171,10 @@ PARAMETERS = (
               description='compliance matrix file to import (empty = compute by FE)'),
     _p('elastic.rank', 0, int, 0, 10000, '', 'low-rank compliance rank (0 = dense)',
        low_inclusive=True),
+    _p('elastic.relaxation', 0.5, float, 0.0, 1.0, '',
+       'starting under-relaxation of the film-deformation fixed point (Aitken-adapted)'),
+    _p('elastic.max_iterations', 50, int, 1, 10000, '',
+       'deformation iterations per step at most'),
     Parameter('elastic.cache_dir', '', str,
               description='cache directory of computed compliance matrices (empty = none)'),
 )
@@ -408,6 +412,8 @@ class ElasticConfig:
     wall_thickness_m: float
     matrix_path: str
     rank: int
+    relaxation: float
+    max_iterations: int
     cache_dir: str
 
 

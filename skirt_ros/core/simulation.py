@@ -21,7 +21,7 @@ import numpy as np
 
 from skirt_ros.core import dynamics, friction
 from skirt_ros.core.contact import make_contact_model
-from skirt_ros.core.elastic.operators import RigidCompliance
+from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
 from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
 from skirt_ros.core.results import CycleSummary, StepResult
@@ -30,9 +30,9 @@ from skirt_ros.core.reynolds import SetSystem, violations
 from skirt_ros.core.rheology import oil_temperature_c
 
 
-def _solve_2x2(jacobian, rhs):
+def _newton_step(jacobian, rhs):
     """
-    Solve for the Newton step of the rates.
+    Solve for the Newton step of the unknowns.
 
     Least squares where the film gives no stiffness (e.g. a massless piston on a
     fully cavitated land), so a hard step never raises.
@@ -46,6 +46,10 @@ def _solve_2x2(jacobian, rhs):
     except np.linalg.LinAlgError:
         pass
     return np.linalg.lstsq(jacobian, rhs, rcond=1e-12)[0]
+
+
+# Relative 2-norm error of the elastic modes kept when a dense compliance is coupled.
+MODAL_ERROR = 1e-2
 
 
 class Simulation:
@@ -99,11 +103,14 @@ class Simulation:
         shape = self.grid.shape
         self.e = np.zeros(2)
         self.e_rate = np.zeros(2)
-        self._history = None     # (e, e_rate, content) of the step before, for BDF2
+        self._history = None     # (e, e_rate, content, dt) of the step before, for BDF2
         self.content_m = None    # oil content r = fill * h of every node
         self.sets = [None, None]
         self.elastic_m = np.zeros(shape)
+        self._modal = None       # (operator, modes, compliances) of the elastic coupling
+        self.modal_amplitudes_m = None
         self.crank_angle_deg = None
+        self._pressure_pa = None
         self.cycle = 0
         self._cycle_steps = []
         self._previous_cycle = None
@@ -130,31 +137,80 @@ class Simulation:
         if wrapped:
             self.close_cycle()
         t0 = time.perf_counter()
+        p_prev = cylinder_pressure_pa if self._pressure_pa is None else self._pressure_pa
         n_sub = self.config.solver.substeps
-        dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
-        iterations, converged = 0, True
-        for k in range(1, n_sub + 1):
-            phi_k = (prev + d_phi * k / n_sub) % 720.0
-            state = self._substep(phi_k, cylinder_pressure_pa, speed_rpm, dt)
-            iterations += state['iterations']
-            converged &= state['converged']
+        saved = self._snapshot()
+        iterations = 0
+        # A step that does not converge is redone with twice the sub-steps (up to 8 times).
+        for attempt in range(4):
+            state, its, converged = self._advance(prev, d_phi, p_prev, cylinder_pressure_pa,
+                                                  speed_rpm, n_sub * 2 ** attempt)
+            iterations += its
+            if converged:
+                break
+            if attempt < 3:
+                self._restore(saved)
         self.crank_angle_deg = phi
+        self._pressure_pa = cylinder_pressure_pa
         result = self._result(state, phi, cylinder_pressure_pa, speed_rpm, iterations,
                               converged, time.perf_counter() - t0)
         self._cycle_steps.append(result)
         self.last = result
         return result
 
+    def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub):
+        """Advance d_phi from prev_deg in n_sub sub-steps; return (last state, iterations, ok)."""
+        dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
+        iterations, converged = 0, True
+        for k in range(1, n_sub + 1):
+            phi_k = (prev_deg + d_phi * k / n_sub) % 720.0
+            # Sub-steps see the cylinder pressure interpolated between the two samples.
+            p_k = p_prev + (p_cyl - p_prev) * k / n_sub
+            state = self._substep(phi_k, p_k, speed_rpm, dt)
+            iterations += state['iterations']
+            converged &= state['converged']
+        return state, iterations, converged
+
+    def _snapshot(self):
+        """Copy of the state a step changes, to redo the step."""
+        sets = [None if s is None else s.cavitated.copy() for s in self.sets]
+        amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
+        return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
+                self.elastic_m.copy(), amplitudes)
+
+    def _restore(self, saved):
+        """Return to a snapshot."""
+        (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
+         self.modal_amplitudes_m) = saved
+        for active_set, cavitated in zip(self.sets, sets):
+            if active_set is not None:
+                active_set.cavitated = cavitated.copy()
+        self.e, self.e_rate = self.e.copy(), self.e_rate.copy()
+
     def pop_cycle_summary(self):
         """Return the CycleSummary of the cycle the last step closed, once; else None."""
         summary, self._summary = self._summary, None
         return summary
 
-    def _film(self, e):
+    def _film(self, e, elastic_m=None):
         """Film thickness for eccentricities e (profile, clearance, elastic part)."""
         c = self.config.piston.radial_clearance_m
-        return (c + self.profile_m[:, None] + self.elastic_m
+        h_e = self.elastic_m if elastic_m is None else elastic_m
+        return (c + self.profile_m[:, None] + h_e
                 + self.dh_de[0] * e[0] + self.dh_de[1] * e[1])
+
+    def _modes(self):
+        """Elastic modes (n_modes, *grid.shape) and their compliances [m/N], or None if rigid."""
+        if isinstance(self.compliance, RigidCompliance):
+            return None
+        if getattr(self, '_modal', None) is None or self._modal[0] is not self.compliance:
+            op = self.compliance
+            if not isinstance(op, LowRankCompliance):
+                op = LowRankCompliance.from_dense(op.matrix, rel_error=MODAL_ERROR)
+            vectors = op.eigenvectors.T.reshape((op.rank,) + self.grid.shape)
+            self._modal = (self.compliance, vectors, op.eigenvalues_m_per_n)
+            self.modal_amplitudes_m = vectors.reshape(op.rank, -1) @ self.elastic_m.ravel()
+        return self._modal[1], self._modal[2]
 
     def _substep(self, phi_deg, p_cyl, speed_rpm, dt):
         cfg = self.config
@@ -169,112 +225,136 @@ class Simulation:
         mu = float(self.oil.viscosity_pa_s(temp_c))
         gas = dynamics.gas_force_n(p_cyl, cfg.engine)
         ext = dynamics.external_force_moment(kin, gas, cfg.engine, cfg.piston)
-        if self._history is None:
+        if self._history is None or not math.isclose(self._history[3], dt, rel_tol=1e-9):
+            # Backward Euler on the first step and wherever the step size changed.
             a0, e_hist, rate_hist = 1.0, self.e.copy(), self.e_rate.copy()
             r_hist = self.content_m
         else:   # BDF2
-            e_old, rate_old, r_old = self._history
+            e_old, rate_old, r_old, _ = self._history
             a0 = 1.5
             e_hist = (2.0 * self.e - 0.5 * e_old) / a0
             rate_hist = 2.0 * self.e_rate - 0.5 * rate_old
             r_hist = 2.0 * self.content_m - 0.5 * r_old
-        h_base = self._film(e_hist)
-        ctx = {'h_base': h_base, 'g': self.dh_de * (dt / a0),
-               'mass_term': self.mass * (a0 / dt), 'inertia': self.mass @ rate_hist / dt,
-               'mu': mu, 'u_liner': u_liner, 'u_piston': u_piston, 'r_hist': r_hist, 'dt': dt,
-               'a0': a0, 'ext': ext, 'conrod': conrod, 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
+        # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
+        modes = self._modes()
+        films = [self.dh_de * (dt / a0)]
+        start = [self.e_rate]
+        if modes is not None:
+            films.append(modes[0])
+            start.append(self.modal_amplitudes_m)
+        n_x = sum(f.shape[0] for f in films)
+        mass = np.zeros((n_x, n_x))
+        mass[:2, :2] = self.mass * (a0 / dt)
+        inertia = np.zeros(n_x)
+        inertia[:2] = self.mass @ rate_hist / dt
+        ctx = {'h_base': self._film(e_hist, np.zeros(self.grid.shape)),
+               'g': np.concatenate(films), 'mass_term': mass, 'inertia': inertia, 'mu': mu,
+               'u_liner': u_liner, 'u_piston': u_piston, 'r_hist': r_hist, 'dt': dt,
+               'a0': a0, 'ext': ext, 'conrod': conrod, 'modes': modes,
+               'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
         tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
-        # Start from the rates extrapolated linearly, else the last rates, else rest.
-        starts = [self.e_rate.copy(), np.zeros(2)]
-        if self._history is not None:
-            starts.insert(0, 2.0 * self.e_rate - self._history[1])
-        for lam in starts:
-            state = self._state_at(lam, ctx)
-            if 'failed' not in state:
-                break
-        if 'failed' in state:   # the lands cannot be solved: hold the piston, flag the step
-            lam, state, it, converged = self.e_rate.copy(), self._held(ctx), 0, False
-        elif cfg.solver.mode == 'linearized':
-            lam, state, it, converged = self._linearized(lam, ctx, tol_e, state)
-        else:
-            lam, state, it, converged = self._converged(lam, ctx, tol_e, state)
+        x, state, it, converged = self._solve(np.concatenate(start), ctx, tol_e)
         h, theta = state['h'], state['theta']
-        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m)
-        self.e, self.e_rate = e_hist + lam * (dt / a0), lam
+        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m, dt)
+        self.e, self.e_rate = e_hist + x[:2] * (dt / a0), x[:2].copy()
         self.content_m = theta * h
-        total_pressure = state['p'] + state['p_c']
-        self.elastic_m = self.compliance.deformation_m(total_pressure * self.grid.node_area_m2)
+        if modes is not None:
+            self.modal_amplitudes_m = x[2:].copy()
+            self.elastic_m = np.tensordot(self.modal_amplitudes_m, modes[0], axes=1)
         return {'kin': kin, 'mu': mu, 'temp_c': temp_c, 'h': h, 'p': state['p'],
                 'theta': theta, 'p_c': state['p_c'], 'ext': ext, 'friction': state['friction'],
                 'iterations': it, 'converged': converged}
 
-    def _held(self, ctx):
+    def _solve(self, x_last, ctx, tol_e):
+        """Unknowns, fields and iteration count of one step."""
+        # Start from the rates extrapolated linearly, else the last rates, else rest.
+        starts = [x_last.copy()]
+        if self._history is not None:
+            extrapolated = x_last.copy()
+            extrapolated[:2] = 2.0 * self.e_rate - self._history[1]
+            starts.insert(0, extrapolated)
+        rest = x_last.copy()
+        rest[:2] = 0.0
+        starts.append(rest)
+        for x in starts:
+            state = self._state_at(x, ctx)
+            if 'failed' not in state:
+                break
+        if 'failed' in state:   # the lands cannot be solved: hold the piston, flag the step
+            return x_last.copy(), self._held(ctx, x_last), 0, False
+        if self.config.solver.mode == 'linearized':
+            return self._linearized(x, ctx, tol_e, state)
+        return self._converged(x, ctx, tol_e, state)
+
+    def _held(self, ctx, x):
         """Fields of a step the lands could not take: the film at rest, no film pressure."""
-        h = ctx['h_base'] + ctx['g'][0] * self.e_rate[0] + ctx['g'][1] * self.e_rate[1]
+        h = ctx['h_base'] + np.tensordot(x, ctx['g'], axes=1)
         p = np.zeros(self.grid.shape)
         return {'h': h, 'p': p, 'theta': np.ones(self.grid.shape),
                 'p_c': self.contact.pressure_pa(h), 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
 
-    def _linearized(self, lam, ctx, tol_e, state):
+    def _linearized(self, x, ctx, tol_e, state):
         """
-        Take one Newton step on the rates from the lands solved at lam, kept if sets hold.
+        Take one Newton step from the lands solved at x, kept if its sets hold.
 
-        The fields at the corrected rates come from superposition. When a node would
-        switch there, the lands are solved at the corrected rates and the step repeated;
-        if that stalls, the damped, converged iteration takes over.
+        The fields at the corrected unknowns come from superposition. When a node
+        would switch there, the lands are solved at the corrected unknowns and the
+        step repeated; if that stalls, the damped, converged iteration takes over.
         """
         for it in range(1, self.config.solver.max_iterations + 1):
             ctx['friction'] = state['friction']
-            delta = self._limited(_solve_2x2(state['jacobian'], -state['residual']), state, ctx)
-            predicted = self._predicted(state, lam + delta, ctx)
+            delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
+                                  ctx)
+            predicted = self._predicted(state, x + delta, ctx)
             # Keep the prediction when its sets hold and the balance improved (contact is
             # non-linear, so the linear step can overshoot where the skirt touches).
             if predicted is not None and self._norm(
-                    self._residual(lam + delta, predicted['p'] + predicted['p_c'], ctx)) \
+                    self._residual(x + delta, predicted['p'] + predicted['p_c'], ctx)) \
                     <= 0.5 * self._norm(state['residual']):
-                return lam + delta, predicted, it, True
-            # Some nodes switch at the new rates: solve there and correct once more,
-            # unless that does not reduce the imbalance.
-            trial = self._state_at(lam + delta, ctx)
+                return x + delta, predicted, it, True
+            trial = self._state_at(x + delta, ctx)
             if not self._norm(trial['residual']) < self._norm(state['residual']):
-                return self._converged(lam, ctx, tol_e, state)
-            lam, state = lam + delta, trial
-        return lam, state, it, False
+                return self._converged(x, ctx, tol_e, state)
+            x, state = x + delta, trial
+        return x, state, it, False
 
-    def _converged(self, lam, ctx, tol_e, state):
-        """Damped Newton on the rates with exact land solves until the rates settle."""
+    def _converged(self, x, ctx, tol_e, state):
+        """Damped Newton with exact land solves until the unknowns settle."""
         ctx['friction'] = state['friction']
         dt, a0 = ctx['dt'], ctx['a0']
         for it in range(1, self.config.solver.max_iterations + 1):
-            delta = self._limited(_solve_2x2(state['jacobian'], -state['residual']), state, ctx)
+            delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
+                                  ctx)
             t, norm0 = 1.0, self._norm(state['residual'])
             while True:   # backtracking: the sets make the balance only piecewise smooth
-                trial = self._state_at(lam + t * delta, ctx)
+                trial = self._state_at(x + t * delta, ctx)
                 if self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
                     break
                 if t < 1e-3:    # no descent: stay where we are, flagged not converged
-                    return lam, state, it, False
+                    return x, state, it, False
                 t *= 0.5
-            lam, state = lam + t * delta, trial
+            x, state = x + t * delta, trial
             ctx['friction'] = state['friction']
-            if t == 1.0 and np.max(np.abs(delta)) * dt / a0 <= tol_e:
-                return lam, state, it, True
-        return lam, state, it, False
+            # Settled: the eccentricities and the deformation move less than the tolerance.
+            step = np.abs(delta) * t
+            if t == 1.0 and np.max(step[:2]) * dt / a0 <= tol_e and \
+                    (step.size == 2 or np.max(step[2:]) <= tol_e):
+                return x, state, it, True
+        return x, state, it, False
 
-    def _predicted(self, state, lam, ctx):
-        """Fields at the rates lam by superposition from state; None if a node would switch."""
-        g = ctx['g']
-        d_lam = lam - state['lam']
-        h = ctx['h_base'] + g[0] * lam[0] + g[1] * lam[1]
+    def _predicted(self, state, x, ctx):
+        """Fields at the unknowns x by superposition from state; None if a node would switch."""
+        d_x = x - state['x']
+        h = ctx['h_base'] + np.tensordot(x, ctx['g'], axes=1)
         shape = self.grid.shape
         p, theta = np.zeros(shape), np.ones(shape)
+        tol = 10.0 * self.config.solver.pressure_tolerance
         for (system, z), sl, sets in zip(state['linear'], self.grid.land_slices, self.sets):
             with np.errstate(over='ignore', invalid='ignore'):
-                p_l, th_l = system.fields(z[0] + d_lam[0] * z[1] + d_lam[1] * z[2])
+                p_l, th_l = system.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
             # A cavitated node keeps its oil content while the gap changes.
             th_l = np.where(system.cavitated, th_l * state['h'][:, sl] / h[:, sl], th_l)
             # Accept switches below the tolerance, projected onto p >= 0, fill <= 1.
-            tol = 10.0 * self.config.solver.pressure_tolerance
             to_cav, to_act = violations(sets.free, sets.cavitated, p_l, th_l, tol)
             if to_cav.any() or to_act.any():
                 return None
@@ -284,45 +364,53 @@ class Simulation:
         p_c = self.contact.pressure_pa(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'], ctx['u_piston'],
                                ctx['conrod'])
-        return {'lam': lam, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear}
+        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear}
 
-    def _residual(self, lam, total_pressure_pa, ctx):
-        """Imbalance of eq. 1 at the rates lam: inertia minus all lateral loads."""
+    def _residual(self, x, total_pressure_pa, ctx):
+        """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
         f_f, f_f_tan, m_f = ctx['friction'][:3]
         ext = ctx['ext']
         load = np.array([ext.force_n + f_f_tan + np.sum(self.w_force * total_pressure_pa),
                          ext.moment_nm + m_f + np.sum(self.w_moment * total_pressure_pa)])
-        return ctx['mass_term'] @ lam - ctx['inertia'] - load
+        res = ctx['mass_term'] @ x - ctx['inertia']
+        res[:2] -= load
+        if ctx['modes'] is not None:
+            vectors, compliance = ctx['modes']
+            force = total_pressure_pa * self.grid.node_area_m2
+            res[2:] = x[2:] / compliance - np.tensordot(vectors, force, axes=2)
+        return res
 
     def _limited(self, delta, state, ctx):
-        """Scale a rate step so no film node closes by more than half its gap (trust region)."""
-        g = ctx['g']
-        dh = np.abs(g[0] * delta[0] + g[1] * delta[1])
+        """Scale a step so no film node closes by more than half its gap (trust region)."""
+        dh = np.abs(np.tensordot(delta, ctx['g'], axes=1))
         ratio = float(np.max(dh / state['h']))
         return delta if ratio <= 0.5 else delta * (0.5 / ratio)
 
     def _norm(self, residual):
-        """Size of a (force, moment) residual, the moment taken over the skirt length."""
-        return math.hypot(residual[0], residual[1] / self.config.piston.skirt_length_m)
+        """Size of a residual in N: force, moment over the skirt length, modal forces."""
+        scaled = np.array(residual, dtype=float)
+        scaled[1] /= self.config.piston.skirt_length_m
+        return float(np.sqrt(np.sum(scaled * scaled)))
 
-    def _state_at(self, lam, ctx):
-        """Solve the lands at lam; a trial the lands cannot take gets an infinite residual."""
+    def _state_at(self, x, ctx):
+        """Solve the lands at x; a trial the lands cannot take gets an infinite residual."""
         try:
             with np.errstate(over='ignore', invalid='ignore'):
-                state = self._state_exact(lam, ctx)
+                state = self._state_exact(x, ctx)
         except np.linalg.LinAlgError:
             state = None
         if state is None or not np.all(np.isfinite(state['residual'])):
-            return {'lam': lam, 'residual': np.array([np.inf, np.inf]), 'failed': True}
+            return {'x': x, 'residual': np.full(x.shape, np.inf), 'failed': True}
         return state
 
-    def _state_exact(self, lam, ctx):
-        """Lands solved exactly at the rates lam: fields, balance residual and its Jacobian."""
+    def _state_exact(self, x, ctx):
+        """Lands solved exactly at x: fields, residual and its Jacobian (superposition)."""
         g = ctx['g']
-        h = ctx['h_base'] + g[0] * lam[0] + g[1] * lam[1]
+        n_x = g.shape[0]
+        h = ctx['h_base'] + np.tensordot(x, g, axes=1)
         shape = self.grid.shape
         p, theta = np.zeros(shape), np.ones(shape)
-        dp = np.zeros((2,) + shape)
+        dp = np.zeros((n_x,) + shape)
         linear = []
         for k, (rgrid, sl) in enumerate(zip(self.lands, self.grid.land_slices)):
             prob = Problem(rgrid, h[:, sl], ctx['mu'], ctx['u_liner'],
@@ -340,23 +428,26 @@ class Simulation:
                 if sets.update(p_l, th_l) == 0:
                     break
             p[:, sl], theta[:, sl] = p_l, th_l
-            # Solution per unit rate at this set (superposition), for the Jacobian.
-            z = system.factors.solve(np.stack([system.film_rhs(g[0][:, sl]),
-                                               system.film_rhs(g[1][:, sl])]))
-            scale = prob.p_scale * system.active
-            dp[0][:, sl], dp[1][:, sl] = z[0] * scale, z[1] * scale
-            linear.append((system, (z0, z[0], z[1])))
+            # Solution per unit of each unknown at this set (superposition).
+            z = system.factors.solve(np.stack([system.film_rhs(g[j][:, sl])
+                                               for j in range(n_x)]))
+            dp[:, :, sl] = z * (prob.p_scale * system.active)
+            linear.append((system, np.concatenate([z0[None], z])))
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
                                ctx['u_piston'], ctx['conrod'])
-        residual = self._residual(lam, p + p_c, ctx)
-        d_load = np.empty((2, 2))
-        for j in (0, 1):
-            d_total = dp[j] + dpc_dh * g[j]
-            d_load[0, j] = np.sum(self.w_force * d_total)
-            d_load[1, j] = np.sum(self.w_moment * d_total)
-        return {'lam': lam, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
-                'residual': residual, 'jacobian': ctx['mass_term'] - d_load, 'linear': linear}
+        residual = self._residual(x, p + p_c, ctx)
+        d_total = dp + dpc_dh[None] * g
+        jacobian = ctx['mass_term'].copy()
+        jacobian[0] -= np.tensordot(d_total, self.w_force, axes=2)
+        jacobian[1] -= np.tensordot(d_total, self.w_moment, axes=2)
+        if ctx['modes'] is not None:
+            vectors, compliance = ctx['modes']
+            d_force = d_total * self.grid.node_area_m2
+            jacobian[2:] = -np.tensordot(vectors, d_force, axes=([1, 2], [1, 2]))
+            jacobian[2:, 2:] += np.diag(1.0 / compliance)
+        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
+                'residual': residual, 'jacobian': jacobian, 'linear': linear}
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
         """Axial friction on the piston (+x): film shear and boundary contact, with moments."""
