@@ -66,9 +66,10 @@ class SolverWorker:
                 result = self.simulation.step(request.crank_angle_deg,
                                               request.cylinder_pressure_pa, request.speed_rpm)
                 summary = self.simulation.pop_cycle_summary()
-            except (ArithmeticError, ValueError, RuntimeError) as err:
+            except Exception as err:  # noqa: B902 a solver bug must not end the worker
                 self.errors += 1
-                self.last_error = f'step at {request.crank_angle_deg:g} deg: {err}'
+                self.last_error = (f'step at {request.crank_angle_deg:g} deg: '
+                                   f'{type(err).__name__}: {err}')
                 self.on_error(self.last_error)
                 continue
             self.last_solver_time_s = time.perf_counter() - t0

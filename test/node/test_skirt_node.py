@@ -1,0 +1,424 @@
+"""
+skirt_node across processes: steps, stamps, cycles, values, parameters and bad input.
+
+Every test runs the real node (and, for the live run, the real virtual_engine) as
+subprocesses on an isolated ROS domain with localhost discovery, on a small grid.
+"""
+
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rcl_interfaces.msg import ParameterType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
+from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+
+from skirt_ros.core.config import resolve_oil, validated_values
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.results import STATE_SCALAR_NAMES
+from skirt_ros.core.simulation import Simulation
+from skirt_ros.io import mcap_read
+from skirt_ros.io.config_file import load_oils, load_sim_config
+from skirt_ros.io.messages import cycle_msg_to_summary, state_msg_to_dict, time_from_ns
+from skirt_ros.io.messages import time_to_ns
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG = str(REPO / 'config' / 'skirt.yaml')
+GRID = ('grid.n_axial:=8', 'grid.n_circumferential:=6')
+RPM = 1000.0
+NS_PER_DEG = 1e9 / (6.0 * RPM)
+STEP_NS = 5.0 * NS_PER_DEG
+OUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+IN_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def ros_cmd(module, *params):
+    cmd = [sys.executable, '-m', module, '--ros-args', '--params-file', CONFIG]
+    for p in params:
+        cmd += ['-p', p]
+    return cmd
+
+
+def start(module, log_path, *params):
+    """Start a node process; its output goes to log_path."""
+    log = open(log_path, 'w')
+    return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def stop(proc, timeout_s=20.0):
+    """SIGINT, wait; return the exit code (kill after timeout_s)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def sim_config(*params):
+    return load_sim_config(CONFIG, [p.replace(':=', '=') for p in params])
+
+
+class Probe:
+    """A test node: records the node's outputs and /engine/crank_angle; publishes inputs."""
+
+    def __init__(self, context):
+        import rclpy
+        self.node = rclpy.create_node('probe', context=context)
+        self.states, self.films, self.cycles, self.crank, self.diags = [], [], [], [], []
+        sub = self.node.create_subscription
+        sub(SkirtState, '/skirt/state', self.states.append, OUT_QOS)
+        sub(FilmField, '/skirt/film', self.films.append, OUT_QOS)
+        sub(CycleSummary, '/skirt/cycle', self.cycles.append, OUT_QOS)
+        sub(CrankAngle, '/engine/crank_angle', self.crank.append, IN_QOS)
+        sub(DiagnosticArray, '/diagnostics', self.diags.append, 10)
+        self.crank_pub = self.node.create_publisher(CrankAngle, '/engine/crank_angle', OUT_QOS)
+        self.pressure_pub = self.node.create_publisher(
+            FluidPressure, '/engine/cylinder_pressure', OUT_QOS)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        threading.Thread(target=self.executor.spin, daemon=True).start()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+    def wait(self, condition, timeout_s, proc=None):
+        end = time.monotonic() + timeout_s
+        while not condition():
+            if proc is not None and proc.poll() is not None:
+                raise AssertionError(f'node exited with {proc.returncode}')
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.05)
+        return True
+
+    def wait_for_node_inputs(self, proc, timeout_s=20.0):
+        assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 1
+                         and self.pressure_pub.get_subscription_count() >= 1, timeout_s, proc)
+        time.sleep(0.5)
+
+    def diagnostics(self):
+        """Key/values of the latest /diagnostics, by status name."""
+        out = {}
+        for status in self.diags[-1].status:
+            out[status.name] = {kv.key: kv.value for kv in status.values}
+        return out
+
+    def publish_crank(self, stamp_ns, angle_deg, speed_rpm=RPM):
+        msg = CrankAngle(angle_deg=angle_deg, speed_rpm=speed_rpm)
+        msg.header.stamp = time_from_ns(stamp_ns)
+        self.crank_pub.publish(msg)
+
+    def publish_pressure(self, stamp_ns, pressure_pa):
+        msg = FluidPressure(fluid_pressure=pressure_pa)
+        msg.header.stamp = time_from_ns(stamp_ns)
+        self.pressure_pub.publish(msg)
+
+
+@pytest.fixture(scope='module')
+def probe(ros_domain_id):
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    p = Probe(context)
+    yield p
+    p.close()
+    context.try_shutdown()
+
+
+def offline_states(config, states, changes=()):
+    """Step a fresh Simulation with each published state's inputs; changes: {index: fn}."""
+    sim = Simulation(config)
+    out, summaries = [], []
+    for i, s in enumerate(states):
+        for fn in dict(changes).get(i, ()):
+            fn(sim)
+        out.append(sim.step(s.crank_angle_deg, s.cylinder_pressure_pa, s.speed_rpm))
+        summary = sim.pop_cycle_summary()
+        if summary is not None:
+            summaries.append(summary)
+    return out, summaries
+
+
+def assert_states_equal(published, offline):
+    for msg, result in zip(published, offline):
+        got = state_msg_to_dict(msg)
+        for name in STATE_SCALAR_NAMES:
+            if name == 'solver_time_s':
+                continue
+            assert got[name] == pytest.approx(getattr(result, name), rel=1e-9, abs=1e-300), \
+                f'{name} at {msg.crank_angle_deg} deg'
+
+
+# -- one live cycle from the virtual engine -----------------------------------------------
+
+@pytest.fixture(scope='module')
+def live(probe, tmp_path_factory):
+    """One cycle of the virtual engine at 1 deg resolution through the node."""
+    out = tmp_path_factory.mktemp('live')
+    mcap_path = out / 'live.mcap'
+    params = GRID + ('film_every_n_steps:=4', f'mcap_path:={mcap_path}')
+    node = start('skirt_ros.skirt_node', out / 'node.log', *params)
+    probe.wait_for_node_inputs(node)
+    engine = subprocess.run(
+        ros_cmd('skirt_ros.virtual_engine', 'cycles:=1', 'rate_factor:=0.1',
+                'wait_for_subscribers:=1'),
+        env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert engine.returncode == 0, engine.stderr
+    assert probe.wait(lambda: len(probe.states) >= 145 and probe.cycles, 120, node), \
+        f'{len(probe.states)} states'
+    n_diag = len(probe.diags)
+    assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
+    diag = probe.diagnostics()
+    rc = stop(node)
+    return {'rc': rc, 'diag': diag, 'mcap': mcap_path, 'log': (out / 'node.log').read_text(),
+            'states': list(probe.states), 'films': list(probe.films),
+            'cycles': list(probe.cycles), 'crank': list(probe.crank), 'params': params}
+
+
+def test_144_steps_per_cycle_at_multiples_of_5_deg_with_cycle_numbers(live):
+    states = live['states']
+    assert len(states) == 145
+    assert [s.crank_angle_deg for s in states] == [5.0 * k for k in range(144)] + [0.0]
+    assert [s.cycle for s in states] == [0] * 144 + [1]
+    assert [c.cycle for c in live['cycles']] == [0]
+
+
+def test_stamps_are_the_crank_step_stamps(live):
+    t0 = time_to_ns(live['crank'][0].header.stamp)
+    assert live['crank'][0].angle_deg == 0.0
+    stamps = np.array([time_to_ns(s.header.stamp) for s in live['states']])
+    np.testing.assert_allclose(stamps - t0, np.arange(145) * STEP_NS, atol=1.0)
+    by_angle = {(m.cycle, m.angle_deg): time_to_ns(m.header.stamp) for m in live['crank']}
+    for s in live['states'][:144]:
+        assert time_to_ns(s.header.stamp) == by_angle[(0, s.crank_angle_deg)]
+    assert time_to_ns(live['cycles'][0].header.stamp) == stamps[-1]
+
+
+def test_published_values_equal_the_offline_simulation(live):
+    config = sim_config(*GRID)
+    model = CylinderPressureModel(config.engine, config.pressure_model)
+    states = live['states']
+    angles = np.array([s.crank_angle_deg for s in states])
+    np.testing.assert_allclose([s.cylinder_pressure_pa for s in states],
+                               model.pressure_pa(angles), rtol=1e-12)
+    assert {s.speed_rpm for s in states} == {RPM}
+    offline, summaries = offline_states(config, states)
+    assert_states_equal(states, offline)
+    got = cycle_msg_to_summary(live['cycles'][0])
+    for name, value in vars(summaries[0]).items():
+        if isinstance(value, float) and math.isnan(value):
+            assert math.isnan(getattr(got, name))
+        else:
+            assert getattr(got, name) == pytest.approx(value, rel=1e-9), name
+
+
+def test_film_every_n_steps(live):
+    films = live['films']
+    assert [f.crank_angle_deg for f in films] == [20.0 * k for k in range(36)] + [0.0]
+    assert {(f.n_axial, f.n_circumferential) for f in films} == {(8, 12)}
+    assert len(films[0].film_thickness_m) == 8 * 12
+
+
+def test_no_input_lost_and_diagnostics(live):
+    diag = live['diag']
+    inputs = diag['skirt_solver: inputs']
+    assert inputs['crank_angle_received'] == '721'
+    assert inputs['cylinder_pressure_received'] == '721'
+    assert all(v == '0' for k, v in inputs.items() if k.startswith('rejected.'))
+    solver = diag['skirt_solver: solver']
+    assert solver['steps_solved'] == '145'
+    assert solver['steps_dropped'] == '0' and solver['steps_skipped'] == '0'
+    assert diag['skirt_solver: warm-up']['cycles_completed'] == '1'
+    assert live['rc'] == 0
+
+
+def test_mcap_log_holds_inputs_and_everything_published(live):
+    counts = {}
+    for m in mcap_read.read_messages(live['mcap'], None):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    assert counts == {'/engine/crank_angle': 721, '/engine/cylinder_pressure': 721,
+                      '/skirt/state': 145, '/skirt/film': 37, '/skirt/cycle': 1}
+
+
+# -- parameters at run time -----------------------------------------------------------------
+
+def feed(probe, degrees, pressure=lambda deg: 1e5 + 1e3 * deg, pause_every=10):
+    """Publish pressure and crank samples at 1 deg, stamps at 1000 rpm from 1 s."""
+    for deg in degrees:
+        stamp = 10**9 + round(deg * NS_PER_DEG)
+        probe.publish_pressure(stamp, pressure(deg))
+        probe.publish_crank(stamp, float(deg % 720))
+        if deg % pause_every == 0:
+            time.sleep(0.005)
+
+
+def set_params(client, executor_probe, params):
+    future = client.set_parameters(params)
+    assert executor_probe.wait(future.done, 10)
+    return future.result().results
+
+
+def test_parameters_changed_at_run_time_or_refused_with_a_reason(probe, tmp_path):
+    probe.states.clear()
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID)
+    try:
+        probe.wait_for_node_inputs(node)
+        client = AsyncParameterClient(probe.node, 'skirt_solver')
+        assert client.wait_for_services(10)
+        future = client.describe_parameters(['grid.n_axial', 'contact.boundary_friction_'
+                                             'coefficient'])
+        assert probe.wait(future.done, 10)
+        grid_desc, cf_desc = future.result().descriptors
+        assert grid_desc.read_only and grid_desc.type == ParameterType.PARAMETER_INTEGER
+        assert 'nodes along the skirt' in grid_desc.description
+        assert not cf_desc.read_only
+        assert cf_desc.floating_point_range[0].to_value == 1.0
+
+        feed(probe, range(0, 51))
+        assert probe.wait(lambda: len(probe.states) >= 11, 60, node)
+        results = set_params(client, probe, [Parameter('oil.name', value='SAE-50')])
+        assert results[0].successful
+        results = set_params(client, probe, [
+            Parameter('contact.boundary_friction_coefficient', value=0.3)])
+        assert results[0].successful
+        refused = {
+            'oil.name': 'WD-40',
+            'contact.boundary_friction_coefficient': 1.5,
+            'grid.n_axial': 10,
+            'piston.radial_clearance_m': 3e-5,
+        }
+        for key, value in refused.items():
+            (result,) = set_params(client, probe, [Parameter(key, value=value)])
+            assert not result.successful, key
+            assert result.reason, key
+            if key == 'oil.name':
+                assert 'SAE-50' in result.reason and 'WD-40' in result.reason
+        future = client.get_parameters(['oil.name', 'contact.boundary_friction_coefficient',
+                                        'grid.n_axial'])
+        assert probe.wait(future.done, 10)
+        assert [v.string_value or v.double_value or v.integer_value
+                for v in future.result().values] == ['SAE-50', 0.3, 8]
+
+        feed(probe, range(51, 101))
+        assert probe.wait(lambda: len(probe.states) >= 21, 60, node)
+    finally:
+        stop(node)
+    states = probe.states[:21]
+    assert [s.crank_angle_deg for s in states] == [5.0 * k for k in range(21)]
+    oils = load_oils()
+    sae50 = resolve_oil(validated_values({'oil.name': 'SAE-50'}, 'oil.', oils), oils)
+    changes = {11: (lambda sim: sim.set_oil(sae50),
+                    lambda sim: sim.set_boundary_friction_coefficient(0.3))}
+    offline, _ = offline_states(sim_config(*GRID), states, changes)
+    assert_states_equal(states, offline)
+    # the change did something: SAE-50 is more viscous than SAE-30 at the same angle
+    base, _ = offline_states(sim_config(*GRID), states)
+    assert states[12].viscosity_pa_s > 1.5 * base[12].viscosity_pa_s
+
+
+# -- bad input ------------------------------------------------------------------------------
+
+def bad_input_script():
+    """
+    Yield (kind, deg_for_stamp, value, extra) events; good samples unless noted.
+
+    Stamps follow deg_for_stamp at 1000 rpm; the bad samples are the issue's list.
+    """
+    for i in range(0, 31):
+        yield 'both', i, None, None
+    yield 'pressure', 31, None, None
+    yield 'crank', 31, math.nan, None                 # non_finite
+    yield 'pressure', 32, math.inf, None              # non_finite
+    yield 'crank', 32, 32.0, None
+    yield 'pressure', 33, -5.0, None                  # negative_pressure
+    yield 'crank', 33, 33.0, None
+    yield 'pressure', 34, None, None
+    yield 'crank', 34, 800.0, None                    # angle_out_of_range
+    yield 'pressure', 35, None, None
+    yield 'crank', 'zero', 35.0, None                 # zero_stamp
+    yield 'both', 36, None, None
+    yield 'crank', 20, 37.0, None                     # stamp_out_of_order
+    yield 'pressure', 37, None, None
+    yield 'crank', 37, 10.0, None                     # angle_backwards
+    yield 'both', 38, None, None
+    yield 'pressure', 39, None, None
+    yield 'crank', 39, 239.0, None                    # angle_jump
+    yield 'both', 40, None, None
+    for i in range(41, 46):
+        yield 'both', i, None, 1e6                    # speed_absurd at the 45 deg step
+    for i in range(46, 56):
+        yield 'both', i, None, 0.0                    # unknown speed: derived
+    for i in range(56, 201):
+        yield 'crank', i, None, None                  # pressure missing: timeout
+    for i in range(201, 231):
+        yield 'both', i, None, None
+
+
+def pressure_of(deg):
+    return 1e5 + 2e3 * deg
+
+
+def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_path):
+    probe.states.clear()
+    log = tmp_path / 'node.log'
+    mcap_path = tmp_path / 'bad.mcap'
+    node = start('skirt_ros.skirt_node', log, *GRID, 'pressure_timeout_s:=0.02',
+                 'warn_throttle_s:=600.0', f'mcap_path:={mcap_path}', 'mcap_log_inputs:=false')
+    try:
+        probe.wait_for_node_inputs(node)
+        for n, (kind, deg, value, speed) in enumerate(bad_input_script()):
+            stamp = 0 if deg == 'zero' else 10**9 + round(deg * NS_PER_DEG)
+            if kind in ('both', 'pressure'):
+                probe.publish_pressure(stamp, pressure_of(deg) if value is None or kind ==
+                                       'both' else value)
+            if kind in ('both', 'crank'):
+                angle = float(deg) if value is None or kind == 'both' else value
+                probe.publish_crank(stamp, angle, RPM if speed is None else speed)
+            if n % 10 == 0:
+                time.sleep(0.005)
+        assert probe.wait(lambda: len(probe.states) >= 47, 90, node), len(probe.states)
+        n_diag = len(probe.diags)
+        assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
+        diag = probe.diagnostics()
+        assert node.poll() is None
+    finally:
+        rc = stop(node)
+    assert rc == 0
+    states = list(probe.states)
+    # every step from 0 to 230 deg is there: nothing was stepped across or lost
+    assert [s.crank_angle_deg for s in states] == [5.0 * k for k in range(47)]
+    rejected = {k[len('rejected.'):]: int(v)
+                for k, v in diag['skirt_solver: inputs'].items() if k.startswith('rejected.')}
+    assert rejected == {'non_finite': 2, 'negative_pressure': 1, 'angle_out_of_range': 1,
+                        'zero_stamp': 1, 'stamp_out_of_order': 1, 'angle_backwards': 1,
+                        'angle_jump': 1, 'speed_absurd': 1, 'pressure_timeout': 29}
+    by_angle = {s.crank_angle_deg: s for s in states}
+    assert by_angle[45.0].speed_rpm == RPM                     # last good speed
+    assert by_angle[50.0].speed_rpm == pytest.approx(RPM, rel=1e-6)  # derived
+    assert by_angle[55.0].speed_rpm == pytest.approx(RPM, rel=1e-6)
+    for deg in range(60, 201, 5):                              # last good pressure
+        assert by_angle[float(deg)].cylinder_pressure_pa == pressure_of(55)
+    for deg in (30, 35, 40, 205, 230):                         # measured pressure
+        assert by_angle[float(deg)].cylinder_pressure_pa == pytest.approx(pressure_of(deg))
+    text = log.read_text()
+    for reason, count in rejected.items():
+        assert text.count(f'({reason}:') == 1, reason          # throttled: one warning each
+    logged = list(mcap_read.read_messages(mcap_path, ['/skirt/state']))
+    assert len(logged) == len(states)
