@@ -69,6 +69,18 @@ def add_arguments(parser):
                        help='run until the cycle is periodic (at most solver.max_cycles)')
     parser.add_argument('--json', metavar='PATH', help='write the results as JSON')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--rerun', default='off',
+                        choices=('off', 'save', 'serve', 'connect', 'spawn'),
+                        help='Rerun view: save to an .rrd, serve on loopback, connect, spawn')
+    parser.add_argument('--rerun-target', default='',
+                        help='.rrd path (save), URL (connect) or HOST[:GRPC[:WEB]] (serve)')
+    parser.add_argument('--input', metavar='LOG.mcap',
+                        help='run on the crank-angle and pressure inputs of an MCAP log '
+                        '(or rosbag2 directory) instead of the pressure model')
+    parser.add_argument('--mcap', metavar='OUT.mcap',
+                        help='with --input: write the topics the live node would publish')
+    parser.add_argument('--film-every-n-steps', type=int, default=1,
+                        help='with --mcap: FilmField every n steps')
 
 
 class Progress:
@@ -89,7 +101,8 @@ class Progress:
 
 def print_cycle(summary):
     """Print one row of the per-cycle table."""
-    sys.stderr.write('\r' + ' ' * 60 + '\r')
+    if sys.stderr.isatty():
+        sys.stderr.write('\r' + ' ' * 60 + '\r')
     print(f'{summary.cycle:>5} {summary.fmep_pa:>10.1f} {summary.mean_power_loss_w:>18.3f} '
           f'{summary.min_moft_m:>11.3e} {summary.max_hydrodynamic_pressure_pa:>29.4e} '
           f'{summary.periodic_residual:>18.3e}', flush=True)
@@ -103,15 +116,59 @@ def run(args):
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt sim: {err}', file=sys.stderr)
         return 2
+    if args.mcap and not args.input:
+        print('skirt sim: --mcap needs --input (a recorded log to run on)', file=sys.stderr)
+        return 2
     sim = make_simulation(config)
+    sink = None
+    if args.rerun != 'off':
+        from skirt_ros.io.rerun_sink import RerunSink
+        try:
+            sink = RerunSink.from_mode(args.rerun, args.rerun_target)
+        except (ValueError, OSError) as err:
+            print(f'skirt sim: --rerun {args.rerun}: {err}', file=sys.stderr)
+            return 2
+    progress = Progress(config.solver.steps_per_cycle, not args.quiet)
+
+    def on_step(step):
+        progress(step)
+        if sink is not None:
+            sink.log_step(step)
+
+    def on_cycle(summary):
+        print_cycle(summary)
+        if sink is not None:
+            sink.log_cycle(summary)
     print(TABLE_HEADER)
-    result = run_cycles(config, pressure, cycles=args.cycles,
-                        until_periodic=args.until_periodic or args.cycles is None,
-                        simulation=sim, on_step=Progress(config.solver.steps_per_cycle,
-                                                         not args.quiet),
-                        on_cycle=print_cycle)
+    try:
+        if args.input:
+            return _run_on_log(args, sim, on_step, on_cycle)
+        result = run_cycles(config, pressure, cycles=args.cycles,
+                            until_periodic=args.until_periodic or args.cycles is None,
+                            simulation=sim, on_step=on_step, on_cycle=on_cycle)
+    finally:
+        if sink is not None:
+            sink.close()
     print(f'converged (periodic): {result.converged}; {result.steps_per_second:.1f} steps/s')
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(result.to_json_dict(), f, indent=1)
+    return 0
+
+
+def _run_on_log(args, sim, on_step, on_cycle):
+    """Drive the solver with a log's inputs through the node's stepping logic."""
+    from skirt_ros.io import offline
+
+    def tap(request, result, summary):
+        on_step(result)
+        if summary is not None:
+            on_cycle(summary)
+    try:
+        n = offline.run_offline(sim, args.input, args.mcap,
+                                film_every_n_steps=args.film_every_n_steps, on_step=tap)
+    except (OSError, RuntimeError, ValueError) as err:
+        print(f'skirt sim: --input {args.input}: {err}', file=sys.stderr)
+        return 2
+    print(f'{n} steps from {args.input}' + (f'; outputs in {args.mcap}' if args.mcap else ''))
     return 0

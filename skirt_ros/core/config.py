@@ -150,6 +150,9 @@ PARAMETERS = (
               '(sets kept feasible); converged: iterate to the tolerances'),
     _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
+    _p('solver.time_error_tolerance', 0.01, float, 0.0, 1.0, '',
+       'estimated local error of e per step, relative to the clearance, above which the '
+       'step is redone with twice the sub-steps'),
     _p('solver.max_iterations', 30, int, 1, 10000, '', 'coupled iterations per step',
        low_inclusive=True),
     _p('solver.pressure_tolerance', 1.0e-4, float, 0.0, 1.0, '',
@@ -390,6 +393,7 @@ class SolverConfig:
     step_deg: float
     mode: str
     substeps: int
+    time_error_tolerance: float
     max_iterations: int
     pressure_tolerance: float
     eccentricity_tolerance: float

@@ -104,6 +104,8 @@ class Simulation:
         self.e = np.zeros(2)
         self.e_rate = np.zeros(2)
         self._history = None     # (e, e_rate, content, dt) of the step before, for BDF2
+        self._points = []        # (e, dt) of the last sub-steps, for the error estimate
+        self.step_error_m = 0.0
         self.content_m = None    # oil content r = fill * h of every node
         self.sets = [None, None]
         self.elastic_m = np.zeros(shape)
@@ -141,7 +143,8 @@ class Simulation:
         n_sub = self.config.solver.substeps
         saved = self._snapshot()
         iterations = 0
-        # A step that does not converge is redone with twice the sub-steps (up to 8 times).
+        # A step that does not converge, or whose error estimate is above the tolerance,
+        # is redone with twice the sub-steps (up to 8 times).
         for attempt in range(4):
             state, its, converged = self._advance(prev, d_phi, p_prev, cylinder_pressure_pa,
                                                   speed_rpm, n_sub * 2 ** attempt)
@@ -168,20 +171,41 @@ class Simulation:
             p_k = p_prev + (p_cyl - p_prev) * k / n_sub
             state = self._substep(phi_k, p_k, speed_rpm, dt)
             iterations += state['iterations']
-            converged &= state['converged']
+            converged &= state['converged'] and self._accurate(dt)
         return state, iterations, converged
+
+    def _accurate(self, dt):
+        """Milne's estimate of the BDF2 error in e from the last steps: within tolerance?
+
+        The predictor through the three previous points (3 e_n - 3 e_n-1 + e_n-2)
+        and the corrector differ by (11/2) times the BDF2 local error.
+        """
+        points = self._points
+        if points and not math.isclose(points[-1][1], dt, rel_tol=1e-9):
+            points.clear()
+        points.append((self.e.copy(), dt))
+        if len(points) > 4:
+            points.pop(0)
+        if len(points) < 4:
+            return True
+        (e3, _), (e2, _), (e1, _), (e0, _) = points
+        error = (2.0 / 11.0) * float(np.max(np.abs(e0 - (3.0 * e1 - 3.0 * e2 + e3))))
+        self.step_error_m = error
+        return error <= self.config.solver.time_error_tolerance * \
+            self.config.piston.radial_clearance_m
 
     def _snapshot(self):
         """Copy of the state a step changes, to redo the step."""
         sets = [None if s is None else s.cavitated.copy() for s in self.sets]
         amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
         return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
-                self.elastic_m.copy(), amplitudes)
+                self.elastic_m.copy(), amplitudes, list(self._points))
 
     def _restore(self, saved):
         """Return to a snapshot."""
         (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
-         self.modal_amplitudes_m) = saved
+         self.modal_amplitudes_m, points) = saved
+        self._points = list(points)
         for active_set, cavitated in zip(self.sets, sets):
             if active_set is not None:
                 active_set.cavitated = cavitated.copy()
@@ -225,16 +249,17 @@ class Simulation:
         mu = float(self.oil.viscosity_pa_s(temp_c))
         gas = dynamics.gas_force_n(p_cyl, cfg.engine)
         ext = dynamics.external_force_moment(kin, gas, cfg.engine, cfg.piston)
-        if self._history is None or not math.isclose(self._history[3], dt, rel_tol=1e-9):
-            # Backward Euler on the first step and wherever the step size changed.
+        if self._history is None:   # backward Euler on the very first step
             a0, e_hist, rate_hist = 1.0, self.e.copy(), self.e_rate.copy()
             r_hist = self.content_m
-        else:   # BDF2
-            e_old, rate_old, r_old, _ = self._history
-            a0 = 1.5
-            e_hist = (2.0 * self.e - 0.5 * e_old) / a0
-            rate_hist = 2.0 * self.e_rate - 0.5 * rate_old
-            r_hist = 2.0 * self.content_m - 0.5 * r_old
+        else:   # BDF2 with variable steps, w = dt / dt_before
+            e_old, rate_old, r_old, dt_old = self._history
+            w = dt / dt_old
+            a0 = (1.0 + 2.0 * w) / (1.0 + w)
+            c1, c2 = 1.0 + w, w * w / (1.0 + w)
+            e_hist = (c1 * self.e - c2 * e_old) / a0
+            rate_hist = c1 * self.e_rate - c2 * rate_old
+            r_hist = c1 * self.content_m - c2 * r_old
         # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
         modes = self._modes()
         films = [self.dh_de * (dt / a0)]
@@ -328,10 +353,13 @@ class Simulation:
             t, norm0 = 1.0, self._norm(state['residual'])
             while True:   # backtracking: the sets make the balance only piecewise smooth
                 trial = self._state_at(x + t * delta, ctx)
-                if self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
+                if 'failed' not in trial and \
+                        self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
                     break
-                if t < 1e-3:    # no descent: stay where we are, flagged not converged
-                    return x, state, it, False
+                if t < 1e-3:    # no descent: take the short step if the lands took it
+                    if 'failed' in trial:
+                        return x, state, it, False
+                    break
                 t *= 0.5
             x, state = x + t * delta, trial
             ctx['friction'] = state['friction']
