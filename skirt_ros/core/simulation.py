@@ -175,7 +175,8 @@ class Simulation:
         return state, iterations, converged
 
     def _accurate(self, dt):
-        """Milne's estimate of the BDF2 error in e from the last steps: within tolerance?
+        """
+        Tell whether Milne's estimate of the BDF2 error in e is within the tolerance.
 
         The predictor through the three previous points (3 e_n - 3 e_n-1 + e_n-2)
         and the corrector differ by (11/2) times the BDF2 local error.
