@@ -71,17 +71,28 @@ class EngineSchedule:
         self.n_samples = (int(round(cycles * 720.0 / resolution_deg)) + 1) if cycles else None
         self._pressure_for_cycle = pressure_for_cycle
         self._cycle = None
-        self._source = None
+        self._k0 = 0
+        self._pressures = None
 
     def sample(self, k):
         """Return (offset_ns, angle_deg, cycle, pressure_pa) of sample k."""
         travelled = self.start_angle_deg + k * self.resolution_deg
         cycle = int(travelled // 720.0)
-        angle = travelled - 720.0 * cycle
         if cycle != self._cycle:
-            self._cycle, self._source = cycle, self._pressure_for_cycle(cycle)
+            self._cycle = cycle
+            self._cache_cycle(cycle)
+        angle = travelled - 720.0 * cycle
         offset_ns = round(k * self.sample_period_s * 1e9)
-        return offset_ns, angle, cycle, float(self._source.pressure_pa(angle))
+        return offset_ns, angle, cycle, float(self._pressures[k - self._k0])
+
+    def _cache_cycle(self, cycle):
+        """Evaluate the pressure of every sample of this cycle in one vectorized call."""
+        res, start = self.resolution_deg, self.start_angle_deg
+        self._k0 = max(0, math.ceil((720.0 * cycle - start) / res - 1e-9))
+        k1 = math.ceil((720.0 * (cycle + 1) - start) / res - 1e-9)
+        travelled = start + np.arange(self._k0, k1 + 1) * res
+        source = self._pressure_for_cycle(cycle)
+        self._pressures = np.atleast_1d(source.pressure_pa(travelled - 720.0 * cycle))
 
 
 def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0):
@@ -135,6 +146,7 @@ class VirtualEngine(Node):
         self.rate_factor = values['rate_factor']
         self.published = 0
         self.done = False
+        self.wall_s = 0.0
         self._t0_wall = None
         self._t0_ns = None
         self._timer = self.create_timer(values['publish_period_s'], self._tick)
@@ -165,6 +177,7 @@ class VirtualEngine(Node):
             self.published += 1
         if self.schedule.n_samples is not None and self.published >= self.schedule.n_samples:
             self.done = True
+            self.wall_s = time.monotonic() - self._t0_wall
 
     def _publish(self, k):
         offset_ns, angle, cycle, pressure = self.schedule.sample(k)
@@ -190,7 +203,9 @@ def main(args=None):
         while rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.1)
         if node.done:
-            node.get_logger().info(f'published {node.published} samples; exiting')
+            rate = node.published / max(node.wall_s, 1e-9)
+            node.get_logger().info(f'published {node.published} samples in {node.wall_s:.3f} s '
+                                   f'({rate:.0f} per s per topic); exiting')
             time.sleep(0.5)  # let best-effort samples in flight reach the subscribers
     except ConfigError as err:
         print(f'virtual_engine: {err}', flush=True)
