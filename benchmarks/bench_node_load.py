@@ -23,9 +23,9 @@ import sys
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from diagnostic_msgs.msg import DiagnosticArray
 
 from skirt_ros.cli.demo import lock_free_domain_id
 
@@ -146,8 +146,8 @@ def main(argv=None):
         'worker': 'thread',
         'design_rate_hz_per_topic': DESIGN_RATE_HZ,
         'highest_loss_free_rate_hz_per_topic': max(free) if free else 0.0,
-        'design_load_loss_free': any(t['loss_free'] and t['rate_factor'] >= 1.0
-                                     for t in trials),
+        'design_load_loss_free': any(
+            t['loss_free'] and t['achieved_rate_hz_per_topic'] >= DESIGN_RATE_HZ for t in trials),
         'trials': trials,
     }
     print(json.dumps(report, indent=2))

@@ -154,6 +154,7 @@ def run(args):
 def _run_processes(params_file, node_params, engine_params, domain_id, cycles, timeout_s,
                    mcap_path, rrd_path):
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from skirt_msgs.msg import CycleSummary
     from skirt_ros.io.messages import cycle_msg_to_summary
@@ -168,6 +169,8 @@ def _run_processes(params_file, node_params, engine_params, domain_id, cycles, t
     node.create_subscription(CycleSummary, '/skirt/cycle',
                              lambda m: summaries.append(cycle_msg_to_summary(m)),
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     python = sys.executable
     solver = subprocess.Popen([python, '-m', 'skirt_ros.skirt_node']
                               + _ros_args(params_file, node_params), env=env)
@@ -180,7 +183,7 @@ def _run_processes(params_file, node_params, engine_params, domain_id, cycles, t
         print(' '.join(f'{name:>{max(12, len(name)) if i else 5}}'
                        for i, name in enumerate(TABLE)), flush=True)
         while time.monotonic() < end:
-            rclpy.spin_once(node, executor=None, timeout_sec=0.2)
+            executor.spin_once(timeout_sec=0.2)
             while printed < len(summaries):
                 print(_row(summaries[printed]), flush=True)
                 printed += 1
@@ -197,6 +200,7 @@ def _run_processes(params_file, node_params, engine_params, domain_id, cycles, t
     finally:
         rc_engine = _stop(engine)
         rc_solver = _stop(solver)
+        executor.shutdown()
         node.destroy_node()
         context.try_shutdown()
     if rc_solver != 0 or rc_engine not in (0, -signal.SIGINT):

@@ -36,7 +36,7 @@ from skirt_ros.io.messages import time_to_ns
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = str(REPO / 'config' / 'skirt.yaml')
-GRID = ('grid.n_axial:=8', 'grid.n_circumferential:=6')
+GRID = ('grid.n_axial:=12', 'grid.n_circumferential:=8')
 RPM = 1000.0
 NS_PER_DEG = 1e9 / (6.0 * RPM)
 STEP_NS = 5.0 * NS_PER_DEG
@@ -232,8 +232,8 @@ def test_published_values_equal_the_offline_simulation(live):
 def test_film_every_n_steps(live):
     films = live['films']
     assert [f.crank_angle_deg for f in films] == [20.0 * k for k in range(36)] + [0.0]
-    assert {(f.n_axial, f.n_circumferential) for f in films} == {(8, 12)}
-    assert len(films[0].film_thickness_m) == 8 * 12
+    assert {(f.n_axial, f.n_circumferential) for f in films} == {(12, 16)}
+    assert len(films[0].film_thickness_m) == 12 * 16
 
 
 def test_no_input_lost_and_diagnostics(live):
@@ -314,7 +314,7 @@ def test_parameters_changed_at_run_time_or_refused_with_a_reason(probe, tmp_path
                                         'grid.n_axial'])
         assert probe.wait(future.done, 10)
         assert [v.string_value or v.double_value or v.integer_value
-                for v in future.result().values] == ['SAE-50', 0.3, 8]
+                for v in future.result().values] == ['SAE-50', 0.3, 12]
 
         feed(probe, range(51, 101))
         assert probe.wait(lambda: len(probe.states) >= 21, 60, node)
