@@ -65,8 +65,8 @@ skirt_solver:
     solver:
       step_deg: 5.0                 # crank step of the published cadence
       mode: converged               # converged (iterate to the tolerances) | linearized (experimental)
-      substeps: 1                   # solver sub-steps inside one step (at least)
-      time_error_tolerance: 0.01    # step error estimate / clearance above which it is halved
+      substeps: 5                   # solver sub-steps inside one step: 1 deg, see docs/SOLVER.md
+      time_error_tolerance: 0.0     # step error estimate / clearance to halve a step (0 = off)
       max_iterations: 30
       pressure_tolerance: 1.0e-4    # |dP_h/P_h|
       eccentricity_tolerance: 1.0e-3    # |de/e|

@@ -23,8 +23,8 @@ def add_arguments(parser):
     add_config_arguments(parser)
     parser.add_argument('--grid-factors', default='0.5,1,2',
                         help='grid refinement factors of the grid study (default 0.5,1,2)')
-    parser.add_argument('--substeps', default='1,2,5',
-                        help='sub-steps per cadence step of the time study (default 1,2,5)')
+    parser.add_argument('--substeps', default='1,2,5,10',
+                        help='sub-steps per cadence step of the time study (default 1,2,5,10)')
     parser.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
     parser.add_argument('--json', metavar='PATH', help='write the table as JSON')
     parser.add_argument('--markdown', metavar='PATH', help='write the table as Markdown')

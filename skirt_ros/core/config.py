@@ -148,11 +148,12 @@ PARAMETERS = (
     Parameter('solver.mode', 'converged', str, choices=('linearized', 'converged'),
               description='linearized: one Newton step on the eccentricity rates per step '
               '(sets kept feasible); converged: iterate to the tolerances'),
-    _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
+    _p('solver.substeps', 5, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
-    _p('solver.time_error_tolerance', 0.01, float, 0.0, 1.0, '',
+    _p('solver.time_error_tolerance', 0.0, float, 0.0, 1.0, '',
        'estimated local error of e per step, relative to the clearance, above which the '
-       'step is redone with twice the sub-steps'),
+       'step is redone with twice the sub-steps (0 = off; experimental)',
+       low_inclusive=True),
     _p('solver.max_iterations', 30, int, 1, 10000, '', 'coupled iterations per step',
        low_inclusive=True),
     _p('solver.pressure_tolerance', 1.0e-4, float, 0.0, 1.0, '',

@@ -187,13 +187,13 @@ class Simulation:
         points.append((self.e.copy(), dt))
         if len(points) > 4:
             points.pop(0)
-        if len(points) < 4:
+        tolerance = self.config.solver.time_error_tolerance
+        if len(points) < 4 or tolerance == 0.0:
             return True
         (e3, _), (e2, _), (e1, _), (e0, _) = points
         error = (2.0 / 11.0) * float(np.max(np.abs(e0 - (3.0 * e1 - 3.0 * e2 + e3))))
         self.step_error_m = error
-        return error <= self.config.solver.time_error_tolerance * \
-            self.config.piston.radial_clearance_m
+        return error <= tolerance * self.config.piston.radial_clearance_m
 
     def _snapshot(self):
         """Copy of the state a step changes, to redo the step."""

@@ -1,0 +1,74 @@
+"""The elastic skirt inside the step: rigid limit, lower peak pressure, modal balance."""
+
+import numpy as np
+import pytest
+
+from skirt_ros.core.config import SimConfig
+from skirt_ros.core.elastic import build_fe_compliance, DenseCompliance
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.simulation import Simulation
+
+FLAT = {'grid.n_axial': 12, 'grid.n_circumferential': 8, 'solver.substeps': 1}
+
+
+@pytest.fixture(scope='module')
+def fe_compliance(tmp_path_factory):
+    """Compute the FE compliance of the default skirt on the coarse test grid once."""
+    cfg = SimConfig.from_flat(FLAT)
+    grid = Simulation(cfg).grid
+    el = cfg.elastic
+    return build_fe_compliance(grid, el.youngs_modulus_pa, el.poisson_ratio,
+                               el.wall_thickness_m,
+                               pin_to_skirt_top_m=cfg.piston.pin_to_skirt_top_m,
+                               cache_dir=str(tmp_path_factory.mktemp('compliance')))
+
+
+def run_through_firing(compliance, **extra):
+    """Step 250 to 450 deg (through firing TDC); return the step results."""
+    cfg = SimConfig.from_flat({**FLAT, **extra})
+    sim = Simulation(cfg, compliance=compliance)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    return [sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+            for phi in np.arange(250.0, 455.0, 5.0)]
+
+
+@pytest.fixture(scope='module')
+def rigid_steps():
+    """Run the rigid skirt once for the comparisons."""
+    return run_through_firing(None)
+
+
+def test_stiff_skirt_reproduces_the_rigid_solver(fe_compliance):
+    """E -> infinity (compliance x 1e-6): eccentricities and pressures of the rigid skirt."""
+    tight = {'solver.eccentricity_tolerance': 1e-5}   # 0.2 nm: compare the physics only
+    stiff = DenseCompliance(fe_compliance.matrix * 1e-6)
+    for r, s in zip(run_through_firing(None, **tight), run_through_firing(stiff, **tight)):
+        assert s.converged
+        assert np.max(np.abs(s.elastic_deformation_m)) < 1e-3 * 20.5e-6
+        assert s.eccentricity_top_m == pytest.approx(r.eccentricity_top_m, abs=5e-9)
+        assert s.eccentricity_bottom_m == pytest.approx(r.eccentricity_bottom_m, abs=5e-9)
+        assert s.max_hydrodynamic_pressure_pa == pytest.approx(
+            r.max_hydrodynamic_pressure_pa, rel=2e-2, abs=1e3)
+
+
+def test_elastic_skirt_lowers_the_peak_pressure(fe_compliance, rigid_steps):
+    """The default aluminium skirt gives way: its peak film pressure is below the rigid one."""
+    elastic = run_through_firing(fe_compliance)
+    peak_rigid = max(r.max_hydrodynamic_pressure_pa for r in rigid_steps)
+    peak_elastic = max(r.max_hydrodynamic_pressure_pa for r in elastic)
+    assert peak_elastic < 0.9 * peak_rigid
+    assert max(np.max(r.elastic_deformation_m) for r in elastic) > 1e-6
+
+
+def test_deformation_is_the_compliance_of_the_final_pressures(fe_compliance):
+    """The published h_e equals C F(p + p_c) within the modal truncation (1 %) of C."""
+    cfg = SimConfig.from_flat(FLAT)
+    sim = Simulation(cfg, compliance=fe_compliance)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    for phi in np.arange(300.0, 345.0, 5.0):
+        r = sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+    force = (r.hydrodynamic_pressure_pa + r.contact_pressure_pa) * sim.grid.node_area_m2
+    direct = fe_compliance.deformation_m(force)
+    err = np.max(np.abs(r.elastic_deformation_m - direct)) / np.max(np.abs(direct))
+    assert r.converged
+    assert err < 0.05
