@@ -143,10 +143,6 @@ def plan_cases(args):
     return [make_case(base, oils_table, oil=oil, keep_fields=True, **common) for oil in oils]
 
 
-def _series(result):
-    return {k: np.asarray(v) for k, v in result.series.items()}
-
-
 def write_oils(out, cases, results, args):
     """Write and print the oils table, the crank-angle plots and the snapshots."""
     snapshots = parse_numbers(args.snapshot_deg, '--snapshot-deg', 0.0, 720.0, high_open=True)
@@ -158,7 +154,7 @@ def write_oils(out, cases, results, args):
                      [row for c, r in zip(cases, results)
                       for row in tables.step_rows(c.label, r.series)])
     print(tables.format_table(tables.OIL_COLUMNS, rows))
-    curves = list(zip(labels, [_series(r) for r in results]))
+    curves = [(label, r.series) for label, r in zip(labels, results)]
     for stem, names in plots.CRANK_ANGLE_FIGURES.items():
         files.append(out / f'{stem}.png')
         plots.save(plots.crank_angle_figure(names, curves, title='last cycle'), files[-1])
@@ -202,7 +198,7 @@ def write_stribeck(out, cases, results, args):
                                   for name in stribeck.REGIMES}} for c in cases]
     print(tables.format_table(('oil',) + stribeck.REGIMES, counts))
     print(tables.format_table(('regime', 'stribeck_from', 'stribeck_to'), band_rows))
-    print(f'steps on the wrong side of a band edge: {edges["misclassified_steps"]}')
+    print(f'steps outside the band of their regime: {edges["misclassified_steps"]}')
     cf = float(cases[0].flat[CF_KEY])
     plots.save(plots.stribeck_figure(curves, edges, cf), files[2])
     return files

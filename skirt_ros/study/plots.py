@@ -3,8 +3,8 @@ The study's PNG plots, drawn with matplotlib's Agg canvas (no pyplot, no display
 
 Every label uses the word of the message field with its unit. save() writes the
 figure and, as a PNG text chunk 'skirt_ros.figure', a JSON description of what
-was drawn (each axes' title, labels, scales and line labels), so a reader can check
-a plot without looking at it.
+was drawn (each axes' title, labels, scales, line labels and data ranges), so a
+reader can check a plot without looking at it.
 """
 
 import json
@@ -59,14 +59,29 @@ def new_figure(width_in, height_in):
     return fig
 
 
+def _range(values):
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return [float(values.min()), float(values.max())] if values.size else [None, None]
+
+
 def describe(fig):
-    """Return a plain-data description of what fig shows (axes, labels, lines, images)."""
+    """
+    Return a plain-data description of what fig shows.
+
+    Per axes: title, labels, scales, the label of every line with its number of
+    points and x and y ranges, and the value range of every mesh (pcolormesh).
+    """
     return {'suptitle': fig.get_suptitle(),
             'axes': [{'title': ax.get_title(), 'xlabel': ax.get_xlabel(),
                       'ylabel': ax.get_ylabel(), 'xscale': ax.get_xscale(),
                       'yscale': ax.get_yscale(),
                       'lines': [line.get_label() for line in ax.get_lines()],
-                      'meshes': len(ax.collections),
+                      'line_data': [{'n': len(line.get_xdata()),
+                                     'x': _range(line.get_xdata()),
+                                     'y': _range(line.get_ydata())}
+                                    for line in ax.get_lines()],
+                      'meshes': [_range(c.get_array()) for c in ax.collections],
                       'texts': [t.get_text() for t in ax.texts]}
                      for ax in fig.axes]}
 

@@ -70,18 +70,29 @@ def threshold(values, is_upper):
     return math.sqrt(v[k - 1] * v[k]), int(errors[k])
 
 
+def band_of(stribeck_number, edges):
+    """Return the regime band each Stribeck number falls in (edges of band_edges)."""
+    s = np.asarray(stribeck_number, dtype=float)
+    names = np.full(s.shape, 'mixed', dtype=object)
+    names[s < edges['boundary_mixed']] = 'boundary'
+    names[s >= edges['mixed_hydrodynamic']] = 'hydrodynamic'
+    return names
+
+
 def band_edges(stribeck_number, regimes):
     """
     Return the edges {'boundary_mixed', 'mixed_hydrodynamic'} and 'misclassified_steps'.
 
-    An edge of 0 or inf means the band below or above it is empty.
+    An edge of 0 or inf means the band below or above it is empty; misclassified_steps
+    counts the steps whose band is not their own regime.
     """
     s = np.asarray(stribeck_number, dtype=float)
     regimes = np.asarray(regimes, dtype=object)
-    low, low_errors = threshold(s, regimes != 'boundary')
-    high, high_errors = threshold(s, regimes == 'hydrodynamic')
-    return {'boundary_mixed': low, 'mixed_hydrodynamic': max(high, low),
-            'misclassified_steps': low_errors + high_errors}
+    low, _ = threshold(s, regimes != 'boundary')
+    high, _ = threshold(s, regimes == 'hydrodynamic')
+    edges = {'boundary_mixed': low, 'mixed_hydrodynamic': max(high, low)}
+    edges['misclassified_steps'] = int(np.sum(band_of(s, edges) != regimes))
+    return edges
 
 
 def bands(edges, x_min, x_max):

@@ -35,6 +35,9 @@ def test_overlap_places_the_edge_where_fewest_steps_are_on_the_wrong_side():
     regimes = ['boundary'] * 3 + ['mixed', 'mixed', 'boundary', 'mixed']
     t, errors = stribeck.threshold(s, [r != 'boundary' for r in regimes])
     assert t == pytest.approx(math.sqrt(3e-5 * 1e-4)) and errors == 1
+    edges = stribeck.band_edges(s, regimes)
+    assert edges['boundary_mixed'] == t and edges['misclassified_steps'] == 1
+    assert list(stribeck.band_of(s, edges)) == ['boundary'] * 3 + ['mixed'] * 4
 
 
 def test_missing_regimes_have_no_band():
