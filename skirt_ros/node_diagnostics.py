@@ -64,8 +64,8 @@ def solver_status(stats):
     """Report steps made, lag, dropped/skipped steps and convergence."""
     values = {k: stats[k] for k in (
         'steps_solved', 'steps_queued', 'steps_waiting_for_pressure', 'steps_dropped',
-        'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s', 'not_converged',
-        'solver_errors')}
+        'cycles_skipped', 'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s',
+        'not_converged', 'solver_errors')}
     if stats['solver_errors_in_period']:
         return _status('solver', ERROR, f'solver raised: {stats["last_error"]}', values)
     if stats['steps_dropped_in_period']:

@@ -34,8 +34,8 @@ SOLVER_NODE_PARAMETERS = (
     Parameter('input_queue_size', 2000, int, 1, 1000000, low_inclusive=True,
               description='history depth of the crank-angle and pressure subscriptions'),
     Parameter('step_queue_size', 144, int, 1, 1000000, low_inclusive=True,
-              description='steps queued for the solver at most; when full the oldest is '
-                          'dropped (the solver steps over it)'),
+              description='steps queued for the solver at most; when full, whole cycles '
+                          'are skipped (see stepping.StepQueue)'),
     Parameter('mcap_path', '', str,
               description='MCAP log of inputs and outputs (empty = no log)'),
     Parameter('mcap_log_inputs', True, bool,

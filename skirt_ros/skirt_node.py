@@ -73,7 +73,7 @@ class SkirtSolverNode(Node):
         self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
         self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.queue = StepQueue(s['step_queue_size'])
+        self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
         self.worker = SolverWorker(Simulation(self.config), self.queue, self._publish,
                                    self._on_solver_error)
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
@@ -274,6 +274,7 @@ class SkirtSolverNode(Node):
             'steps_solved': w.steps_solved, 'steps_queued': len(self.queue),
             'steps_waiting_for_pressure': st.waiting_steps,
             'steps_dropped': self.queue.steps_dropped, 'steps_skipped': st.steps_skipped,
+            'cycles_skipped': self.queue.cycles_skipped,
             'resyncs': st.resyncs, 'lag_s': lag_s, 'last_solver_time_s': w.last_solver_time_s,
             'not_converged': w.not_converged, 'solver_errors': w.errors,
             'last_error': w.last_error,

@@ -321,30 +321,45 @@ class CrankStepper:
 
 class StepQueue:
     """
-    Bounded, thread-safe queue of steps for the solver worker.
+    Bounded, thread-safe queue of StepRequests for the solver worker.
 
-    When the solver falls behind and the queue is full, the oldest queued step
-    is dropped: the solver steps over it (a longer step) and `steps_dropped`
-    counts it, so the lag stays below `maxsize` steps and memory is bounded.
+    When the solver falls behind and the queue is full, the node skips whole
+    cycles: new steps are dropped (counted in `steps_dropped`) until the crank
+    comes back to the step after the last queued one with the queue at most half
+    full. The solver thus always advances by one step, with its state carried over
+    the skipped cycles (the motion is periodic), never by a long step whose cost
+    would grow; the lag stays below `maxsize` steps and memory is bounded. The
+    solver's cycle count then counts solved cycles, fewer than the engine's.
     """
 
-    def __init__(self, maxsize):
+    def __init__(self, maxsize, steps_per_cycle):
         """Create an empty queue of at most maxsize steps."""
         if maxsize < 1:
             raise ValueError(f'step queue size = {maxsize}: must be >= 1')
         self.maxsize = maxsize
+        self.steps_per_cycle = steps_per_cycle
         self.steps_dropped = 0
+        self.cycles_skipped = 0
+        self._resume_at = None
         self._items = deque()
         self._cond = threading.Condition()
         self._closed = False
 
-    def put(self, item):
-        """Append item, dropping the oldest one when full."""
+    def put(self, request):
+        """Queue request, or drop it while skipping (see the class docstring)."""
         with self._cond:
+            if self._resume_at is not None:
+                if (request.step_index % self.steps_per_cycle != self._resume_at
+                        or len(self._items) > self.maxsize // 2):
+                    self.steps_dropped += 1
+                    return
+                self._resume_at = None
             if len(self._items) >= self.maxsize:
-                self._items.popleft()
+                self._resume_at = (self._items[-1].step_index + 1) % self.steps_per_cycle
+                self.cycles_skipped += 1
                 self.steps_dropped += 1
-            self._items.append(item)
+                return
+            self._items.append(request)
             self._cond.notify()
 
     def get(self, timeout_s=None):

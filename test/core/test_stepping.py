@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from skirt_ros.stepping import CrankStepper, StepperConfig, StepQueue
+from skirt_ros.stepping import CrankStepper, StepperConfig, StepQueue, StepRequest
 
 T0_NS = 1_000_000_000
 RPM = 1000.0
@@ -245,11 +245,20 @@ def test_bad_limits_are_refused_with_the_name(kwargs):
         StepperConfig(**kwargs)
 
 
-def test_step_queue_drops_the_oldest_when_full():
-    q = StepQueue(3)
-    for i in range(5):
-        q.put(i)
-    assert len(q) == 3 and q.steps_dropped == 2
-    assert [q.get(0), q.get(0), q.get(0), q.get(0)] == [2, 3, 4, None]
+def test_step_queue_skips_whole_cycles_when_full():
+    q = StepQueue(4, steps_per_cycle=10)
+    requests = [StepRequest(k, 5.0 * (k % 10), k, RPM, 1e5) for k in range(40)]
+    for r in requests[:6]:  # 0..3 queued; 4 overflows: resume at index 4 of a later cycle
+        q.put(r)
+    assert [r.step_index for r in q._items] == [0, 1, 2, 3]
+    assert q.get(0).step_index == 0
+    for r in requests[6:15]:  # 14 % 10 == 4 but the queue is still more than half full
+        q.put(r)
+    assert q.get(0).step_index == 1
+    for r in requests[15:26]:  # 24 % 10 == 4 with 2 queued: resumes
+        q.put(r)
+    taken = [q.get(0).step_index for _ in range(4)]
+    assert taken == [2, 3, 24, 25]  # step 3 -> 24: one 5-deg step, two cycles later
+    assert q.steps_dropped == 24 - 4 and q.cycles_skipped == 1
     q.close()
     assert q.get(None) is None

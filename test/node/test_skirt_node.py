@@ -201,13 +201,17 @@ def test_144_steps_per_cycle_at_multiples_of_5_deg_with_cycle_numbers(live):
 
 
 def test_stamps_are_the_crank_step_stamps(live):
-    t0 = time_to_ns(live['crank'][0].header.stamp)
-    assert live['crank'][0].angle_deg == 0.0
+    # the probe may miss a few best-effort samples itself: compare those it has
+    by_angle = {m.angle_deg: time_to_ns(m.header.stamp) for m in live['crank'] if m.cycle == 0}
+    assert len(by_angle) > 600
+    t0 = {stamp - round(angle * NS_PER_DEG) for angle, stamp in by_angle.items()}
+    assert max(t0) - min(t0) <= 1  # the engine's stamps: t0 + k * 1 deg at 1000 rpm
     stamps = np.array([time_to_ns(s.header.stamp) for s in live['states']])
-    np.testing.assert_allclose(stamps - t0, np.arange(145) * STEP_NS, atol=1.0)
-    by_angle = {(m.cycle, m.angle_deg): time_to_ns(m.header.stamp) for m in live['crank']}
-    for s in live['states'][:144]:
-        assert time_to_ns(s.header.stamp) == by_angle[(0, s.crank_angle_deg)]
+    np.testing.assert_allclose(stamps - min(t0), np.arange(145) * STEP_NS, atol=1.5)
+    matched = [s for s in live['states'][:144] if s.crank_angle_deg in by_angle]
+    assert len(matched) > 100
+    for s in matched:  # a step on a sample carries that sample's stamp exactly
+        assert time_to_ns(s.header.stamp) == by_angle[s.crank_angle_deg]
     assert time_to_ns(live['cycles'][0].header.stamp) == stamps[-1]
 
 
