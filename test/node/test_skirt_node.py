@@ -86,6 +86,8 @@ class Probe:
         sub(FilmField, '/skirt/film', self.films.append, OUT_QOS)
         sub(CycleSummary, '/skirt/cycle', self.cycles.append, OUT_QOS)
         sub(CrankAngle, '/engine/crank_angle', self.crank.append, IN_QOS)
+        # subscribed to both inputs, so the engine's wait_for_subscribers:=2 waits for the probe
+        sub(FluidPressure, '/engine/cylinder_pressure', lambda msg: None, IN_QOS)
         sub(DiagnosticArray, '/diagnostics', self.diags.append, 10)
         self.crank_pub = self.node.create_publisher(CrankAngle, '/engine/crank_angle', OUT_QOS)
         self.pressure_pub = self.node.create_publisher(
@@ -109,8 +111,9 @@ class Probe:
         return True
 
     def wait_for_node_inputs(self, proc, timeout_s=20.0):
-        assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 1
-                         and self.pressure_pub.get_subscription_count() >= 1, timeout_s, proc)
+        # the probe's own subscriptions count too: wait for the node's
+        assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 2
+                         and self.pressure_pub.get_subscription_count() >= 2, timeout_s, proc)
         time.sleep(0.5)
 
     def diagnostics(self):
@@ -175,18 +178,20 @@ def live(probe, tmp_path_factory):
     mcap_path = out / 'live.mcap'
     params = GRID + ('film_every_n_steps:=4', f'mcap_path:={mcap_path}')
     node = start('skirt_ros.skirt_node', out / 'node.log', *params)
-    probe.wait_for_node_inputs(node)
-    engine = subprocess.run(
-        ros_cmd('skirt_ros.virtual_engine', 'cycles:=1', 'rate_factor:=0.1',
-                'wait_for_subscribers:=1'),
-        env=os.environ.copy(), capture_output=True, text=True, timeout=60)
-    assert engine.returncode == 0, engine.stderr
-    assert probe.wait(lambda: len(probe.states) >= 145 and probe.cycles, 120, node), \
-        f'{len(probe.states)} states'
-    n_diag = len(probe.diags)
-    assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
-    diag = probe.diagnostics()
-    rc = stop(node)
+    try:
+        probe.wait_for_node_inputs(node)
+        engine = subprocess.run(
+            ros_cmd('skirt_ros.virtual_engine', 'cycles:=1', 'rate_factor:=0.1',
+                    'wait_for_subscribers:=2'),
+            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+        assert engine.returncode == 0, engine.stderr
+        assert probe.wait(lambda: len(probe.states) >= 145 and probe.cycles, 120, node), \
+            f'{len(probe.states)} states'
+        n_diag = len(probe.diags)
+        assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
+        diag = probe.diagnostics()
+    finally:
+        rc = stop(node)
     return {'rc': rc, 'diag': diag, 'mcap': mcap_path, 'log': (out / 'node.log').read_text(),
             'states': list(probe.states), 'films': list(probe.films),
             'cycles': list(probe.cycles), 'crank': list(probe.crank), 'params': params}
@@ -381,6 +386,7 @@ def pressure_of(deg):
 
 def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_path):
     probe.states.clear()
+    probe.diags.clear()
     log = tmp_path / 'node.log'
     mcap_path = tmp_path / 'bad.mcap'
     node = start('skirt_ros.skirt_node', log, *GRID, 'pressure_timeout_s:=0.02',
@@ -426,3 +432,44 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
         assert text.count(f'({reason}:') == 1, reason          # throttled: one warning each
     logged = list(mcap_read.read_messages(mcap_path, ['/skirt/state']))
     assert len(logged) == len(states)
+
+
+# -- a solver that falls behind ---------------------------------------------------------------
+
+def test_solver_behind_skips_whole_cycles_and_always_advances_one_step(probe, tmp_path):
+    probe.states.clear()
+    probe.diags.clear()
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID, 'step_queue_size:=10')
+    try:
+        probe.wait_for_node_inputs(node)
+        engine = subprocess.run(
+            ros_cmd('skirt_ros.virtual_engine', 'cycles:=4', 'rate_factor:=0.5',
+                    'wait_for_subscribers:=2'),
+            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+        assert engine.returncode == 0, engine.stderr
+        # inputs took 0.96 s: far less than the solver needs for 577 steps
+
+        def drained():
+            solver = probe.diags and probe.diagnostics()['skirt_solver: solver']
+            return solver and solver['steps_queued'] == '0' and int(solver['steps_solved']) > 0
+        assert probe.wait(drained, 120, node)
+    finally:
+        stop(node)
+    solver = probe.diagnostics()['skirt_solver: solver']
+    assert int(solver['cycles_skipped']) >= 1
+    assert int(solver['steps_dropped']) > 100
+    states = list(probe.states)
+    assert len(states) == int(solver['steps_solved']) < 577 - 100
+    steps = np.diff([s.crank_angle_deg for s in states]) % 720.0
+    np.testing.assert_array_equal(steps, 5.0)  # never a step longer than 5 deg
+    stamps = np.diff([time_to_ns(s.header.stamp) for s in states])
+    assert stamps.min() > 0 and stamps.max() > 100 * STEP_NS  # whole cycles were skipped
+
+
+def test_diagnostics_estimate_cycles_until_periodic():
+    from skirt_ros.node_diagnostics import cycles_until_periodic
+    assert cycles_until_periodic([math.nan], 1e-3) is None
+    assert cycles_until_periodic([math.nan, 0.2], 1e-3) is None
+    assert cycles_until_periodic([math.nan, 0.2, 0.02], 1e-3) == 2  # 0.02 -> 0.002 -> 2e-4
+    assert cycles_until_periodic([0.1, 0.2], 1e-3) is None           # not decaying
+    assert cycles_until_periodic([0.2, 4e-4], 1e-3) == 0
