@@ -27,18 +27,17 @@ def run_steps(sim, n, pressure, speed_rpm=1000.0):
             for k in range(n)]
 
 
-@pytest.mark.xfail(strict=True, reason='known limitation: the quasi-static (massless) '
-                   'step does not converge yet in 30 iterations on the intake stroke')
-def test_massless_piston_is_in_static_balance():
+@pytest.mark.parametrize('n_steps', [30, 80])
+def test_massless_piston_is_in_static_balance(n_steps):
     """With m_p = m_a = I_p = 0 the film, contact and friction balance F and M exactly."""
-    cfg = small_config(**{'piston.mass_kg': 0.0, 'piston.pin_mass_kg': 0.0,
-                          'piston.rotary_inertia_kg_m2': 0.0})
+    cfg = SimConfig.from_flat({'grid.n_axial': 12, 'grid.n_circumferential': 8,
+                               'solver.substeps': 1, 'solver.eccentricity_tolerance': 1e-6,
+                               'piston.mass_kg': 0.0, 'piston.pin_mass_kg': 0.0,
+                               'piston.rotary_inertia_kg_m2': 0.0})
     sim = Simulation(cfg)
     pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
-    # Early in the cycle (intake stroke); a massless piston near firing TDC does not yet
-    # converge (known limitation, see the issue notes).
-    results = run_steps(sim, 7, pressure)
-    r = results[-1]
+    # On the intake stroke (150 deg) and just after firing TDC (400 deg, with contact).
+    r = run_steps(sim, n_steps, pressure)[-1]
     phi = math.radians(r.crank_angle_deg)
     kin = sim.crank.state(phi, omega_rad_s(r.speed_rpm))
     ext = dynamics.external_force_moment(kin, dynamics.gas_force_n(r.cylinder_pressure_pa,
@@ -51,11 +50,10 @@ def test_massless_piston_is_in_static_balance():
                                         r.film_thickness_m, r.contact_pressure_pa,
                                         r.viscosity_pa_s, -r.piston_speed_m_s,
                                         r.piston_speed_m_s, float(kin.conrod_angle_rad))
-    scale = abs(ext.force_n) + abs(f_s) + 1.0
     assert r.converged
-    # Friction enters the balance lagged by one iteration: allow its last change.
-    assert abs(ext.force_n + f_s + f_tan) <= 1e-3 * scale
-    assert abs(ext.moment_nm + m_s + m_f) <= 1e-3 * (abs(ext.moment_nm) + abs(m_s) + 1e-3)
+    # Friction enters the balance lagged by one Newton iteration: allow its last change.
+    assert abs(ext.force_n + f_s + f_tan) <= 1e-3 * (abs(ext.force_n) + abs(f_s))
+    assert abs(ext.moment_nm + m_s + m_f) <= 1e-3 * (abs(ext.moment_nm) + abs(m_s))
 
 
 def test_two_identical_runs_give_identical_steps():
