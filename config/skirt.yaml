@@ -68,8 +68,8 @@ skirt_solver:
       substeps: 5                   # solver sub-steps inside one step: 1 deg, see docs/SOLVER.md
       time_error_tolerance: 0.0     # step error estimate / clearance to halve a step (0 = off)
       max_iterations: 30
-      pressure_tolerance: 1.0e-4    # |dP_h/P_h|
-      eccentricity_tolerance: 1.0e-3    # |de/e|
+      pressure_tolerance: 1.0e-4    # linearized mode only (see the parameter description)
+      eccentricity_tolerance: 1.0e-4    # |de| per Newton step, relative to the clearance
       periodic_tolerance: 1.0e-3    # cycle-to-cycle change of e, relative to c
       max_cycles: 12
     elastic:

@@ -157,9 +157,12 @@ PARAMETERS = (
     _p('solver.max_iterations', 30, int, 1, 10000, '', 'coupled iterations per step',
        low_inclusive=True),
     _p('solver.pressure_tolerance', 1.0e-4, float, 0.0, 1.0, '',
-       'convergence: |dP_h / P_h|', high_inclusive=False),
-    _p('solver.eccentricity_tolerance', 1.0e-3, float, 0.0, 1.0, '',
-       'convergence: |de / e|', high_inclusive=False),
+       'linearized mode: a predicted complementarity violation below 10x this (relative to '
+       'the peak pressure) is projected instead of re-solved; in converged mode the '
+       'pressure is exact for the film of each iteration', high_inclusive=False),
+    _p('solver.eccentricity_tolerance', 1.0e-4, float, 0.0, 1.0, '',
+       'convergence: a Newton step that moves e_t, e_b (and the deformation) by less than '
+       'this times the radial clearance ends the iteration', high_inclusive=False),
     _p('solver.periodic_tolerance', 1.0e-3, float, 0.0, 1.0, '',
        'cycle-to-cycle change of e relative to c that counts as periodic',
        high_inclusive=False),

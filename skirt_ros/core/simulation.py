@@ -346,14 +346,21 @@ class Simulation:
 
     def _converged(self, x, ctx, tol_e, state):
         """Damped Newton with exact land solves until the unknowns settle."""
-        ctx['friction'] = state['friction']
         dt, a0 = ctx['dt'], ctx['a0']
         for it in range(1, self.config.solver.max_iterations + 1):
+            # Friction is lagged by one iteration: refresh it and the residual it enters.
+            ctx['friction'] = state['friction']
+            state['residual'] = self._residual(x, state['p'] + state['p_c'], ctx)
             delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
                                   ctx)
+            # Settled: the next step would move the eccentricities (and the deformation)
+            # by less than the tolerance.
+            if np.max(np.abs(delta[:2])) * dt / a0 <= tol_e and \
+                    (delta.size == 2 or np.max(np.abs(delta[2:])) <= tol_e):
+                return x, state, it, True
             t, norm0 = 1.0, self._norm(state['residual'])
             while True:   # backtracking: the sets make the balance only piecewise smooth
-                trial = self._state_at(x + t * delta, ctx)
+                trial = self._state_at(x + t * delta, ctx, guess=state)
                 if 'failed' not in trial and \
                         self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
                     break
@@ -363,12 +370,6 @@ class Simulation:
                     break
                 t *= 0.5
             x, state = x + t * delta, trial
-            ctx['friction'] = state['friction']
-            # Settled: the eccentricities and the deformation move less than the tolerance.
-            step = np.abs(delta) * t
-            if t == 1.0 and np.max(step[:2]) * dt / a0 <= tol_e and \
-                    (step.size == 2 or np.max(step[2:]) <= tol_e):
-                return x, state, it, True
         return x, state, it, False
 
     def _predicted(self, state, x, ctx):
@@ -421,19 +422,24 @@ class Simulation:
         scaled[1] /= self.config.piston.skirt_length_m
         return float(np.sqrt(np.sum(scaled * scaled)))
 
-    def _state_at(self, x, ctx):
+    def _state_at(self, x, ctx, guess=None):
         """Solve the lands at x; a trial the lands cannot take gets an infinite residual."""
         try:
             with np.errstate(over='ignore', invalid='ignore'):
-                state = self._state_exact(x, ctx)
+                state = self._state_exact(x, ctx, guess)
         except np.linalg.LinAlgError:
             state = None
         if state is None or not np.all(np.isfinite(state['residual'])):
             return {'x': x, 'residual': np.full(x.shape, np.inf), 'failed': True}
         return state
 
-    def _state_exact(self, x, ctx):
-        """Lands solved exactly at x: fields, residual and its Jacobian (superposition)."""
+    def _state_exact(self, x, ctx, guess=None):
+        """
+        Solve the lands exactly at x: fields, residual and its Jacobian (superposition).
+
+        guess, a state solved near x, predicts the cavitated sets at x by
+        superposition, which usually saves the set iterations.
+        """
         g = ctx['g']
         n_x = g.shape[0]
         h = ctx['h_base'] + np.tensordot(x, g, axes=1)
@@ -450,6 +456,15 @@ class Simulation:
             sets = self.sets[k]
             sets.free = prob.free
             sets.forget_cycles()
+            if guess is not None and 'linear' in guess:
+                system, z = guess['linear'][k]
+                if np.array_equal(system.cavitated, sets.cavitated & prob.free):
+                    d_x = x - guess['x']
+                    with np.errstate(over='ignore', invalid='ignore'):
+                        p_l, th_l = system.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
+                    if np.all(np.isfinite(p_l)) and np.all(np.isfinite(th_l)):
+                        sets.update(p_l, th_l)
+                        sets.forget_cycles()
             for _ in range(200):
                 system = SetSystem(prob, sets.cavitated)
                 z0 = system.factors.solve(system.b)
