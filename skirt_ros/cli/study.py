@@ -24,7 +24,8 @@ from skirt_ros.study.progress import CaseProgress
 
 DEFAULT_OILS = 'SAE-20,SAE-30,SAE-50'
 DEFAULT_SNAPSHOTS = '345,560'
-DEFAULT_CF_VALUES = ','.join(f'{0.02 * k:.2f}' for k in range(1, 11))
+# 0.02 to 0.20 through the paper's 0.15 (whose cases the oils study has already run).
+DEFAULT_CF_VALUES = '0.02,0.05,0.1,0.15,0.2'
 CF_KEY = 'contact.boundary_friction_coefficient'
 
 

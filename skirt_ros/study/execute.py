@@ -121,10 +121,24 @@ def _run_pool(cases, jobs, progress):
     # imported the solver, so they start fast and never inherit the caller's threads.
     context = multiprocessing.get_context('forkserver')
     context.set_forkserver_preload(['skirt_ros.study.execute'])
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context,
-                             initializer=_one_blas_thread) as pool:
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                               initializer=_one_blas_thread)
+    try:
         futures = {pool.submit(run_case, case): i for i, case in enumerate(cases)}
         yield from _poll(futures, progress)
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _stop(pool):
+    """Drop the queued cases and end the running ones (Ctrl-C, or the caller gave up)."""
+    # ProcessPoolExecutor has no public way to end running work before Python 3.14.
+    processes = list((getattr(pool, '_processes', None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 def connect(address, timeout_s=10.0):

@@ -52,6 +52,11 @@ CRANK_ANGLE_FIGURES = {
 REGIME_COLOURS = {'boundary': '#d62728', 'mixed': '#ff7f0e', 'hydrodynamic': '#2ca02c'}
 
 
+def wrapped(label, width=34):
+    """Break a long label after its readable prefix: 'prefix,' over 'name [unit]'."""
+    return label.replace(', ', ',\n', 1) if len(label) > width else label
+
+
 def new_figure(width_in, height_in):
     """Return a Figure on an Agg canvas."""
     fig = Figure(figsize=(width_in, height_in), layout='constrained')
@@ -97,12 +102,12 @@ def crank_angle_figure(names, curves, title=''):
 
     curves is [(label, series dict)], one line per entry in each axes.
     """
-    fig = new_figure(7.5, 2.6 * len(names) + 0.6)
+    fig = new_figure(7.5, 2.8 * len(names) + 0.6)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names):
         for label, series in curves:
             ax.plot(series['crank_angle_deg'], series[name], label=label)
-        ax.set_ylabel(LABELS[name])
+        ax.set_ylabel(wrapped(LABELS[name]))
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize='small')
     axes[-1].set_xlabel(LABELS['crank_angle_deg'])

@@ -9,15 +9,20 @@ import contextlib
 import io
 import json
 import math
+import os
+import time
 
 from distributed import LocalCluster
 import numpy as np
 from PIL import Image
 import pytest
 
-from skirt_ros.cli.main import main
+from skirt_ros.cli.main import build_parser, main
+from skirt_ros.cli.study import plan_cases
 from skirt_ros.core.runner import LAST_CYCLE_KEYS
 from skirt_ros.study import cases, execute, plots, stribeck
+from skirt_ros.study.cache import ResultCache
+from skirt_ros.study.progress import CaseProgress
 from skirt_ros.study.tables import read_csv
 
 COARSE = ['--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
@@ -62,11 +67,12 @@ def solver_source():
 
 
 @pytest.fixture(autouse=True)
-def same_solver(study):
-    """After each test: the runs it compared used one solver (others edit it meanwhile)."""
+def same_solver(request):
+    """After each test on the study: it compared runs of one solver (others edit it)."""
     yield
-    assert solver_source() == study['source'], \
-        'skirt_ros/core changed while these tests ran; the runs compared used different code'
+    if 'study' in request.fixturenames:
+        assert solver_source() == request.getfixturevalue('study')['source'], \
+            'skirt_ros/core changed while these tests ran; the runs compared used other code'
 
 
 def number(cell):
@@ -123,7 +129,9 @@ def test_crank_angle_plots_have_their_labels_and_one_line_per_oil(study):
     for name, series in CRANK_ANGLE_PNGS.items():
         described = png_description(study['out'] / 'oils' / name)
         axes = described['axes']
-        assert [a['ylabel'] for a in axes] == [plots.LABELS[s] for s in series], name
+        # A long label is drawn on two lines, broken after its readable prefix.
+        assert [a['ylabel'].replace(',\n', ', ') for a in axes] == \
+            [plots.LABELS[s] for s in series], name
         assert axes[-1]['xlabel'] == 'crank angle, crank_angle_deg [deg]'
         for ax, key in zip(axes, series):
             assert ax['lines'] == OILS, name
@@ -265,3 +273,41 @@ def test_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(execute.SchedulerError, match='--scheduler tcp://127.0.0.1:9: cannot '
                        'connect to a Dask scheduler'):
         execute.connect('tcp://127.0.0.1:9', timeout_s=0.5)
+
+
+def pool_workers():
+    """Return the live grandchildren of this process: the workers under the forkserver."""
+    parents = {}
+    for entry in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            with open(f'/proc/{entry}/stat') as handle:
+                state, ppid = handle.read().rsplit(')', 1)[1].split()[:2]
+        except (OSError, ValueError):
+            continue
+        if state != 'Z':
+            parents[int(entry)] = int(ppid)
+    children = {pid for pid, ppid in parents.items() if ppid == os.getpid()}
+    return {pid for pid, ppid in parents.items() if ppid in children}
+
+
+class InterruptOnceRunning(CaseProgress):
+    """A progress bar that raises KeyboardInterrupt (a Ctrl-C) once the workers run."""
+
+    def refresh(self):
+        if pool_workers():
+            raise KeyboardInterrupt
+
+
+def test_interrupting_a_pool_run_ends_its_workers(tmp_path):
+    # Default grid and step: one cycle takes several seconds, much longer than this test.
+    argv = ['study', 'cf', '--oils', 'SAE-20', '--cf-values', '0.05,0.1,0.2', '--cycles', '1']
+    todo = plan_cases(build_parser().parse_args(argv))
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        execute.run_cases(todo, jobs=2, cache=ResultCache(tmp_path),
+                          progress=InterruptOnceRunning(len(todo), 'cf', enabled=False))
+    deadline = time.perf_counter() + 5.0
+    while pool_workers() and time.perf_counter() < deadline:
+        time.sleep(0.05)
+    assert not pool_workers()
+    assert time.perf_counter() - t0 < 10.0 and not list(tmp_path.iterdir())
