@@ -105,3 +105,21 @@ def test_bad_step_input_is_refused_with_the_value():
         sim.step(0.0, 1e5, 0.0)
     with pytest.raises(ValueError, match='nan'):
         sim.step(0.0, float('nan'), 1000.0)
+
+
+def test_a_hard_step_is_recovered_or_flagged_never_raised():
+    """A 30 MPa pressure spike at firing TDC: the stepper returns finite values or a flag."""
+    cfg = SimConfig.from_flat({'grid.n_axial': 12, 'grid.n_circumferential': 8,
+                               'solver.substeps': 1, 'solver.max_iterations': 8})
+    sim = Simulation(cfg)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    results = [sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+               for phi in np.arange(300.0, 360.0, 5.0)]
+    results += [sim.step(phi, 30e6, 1000.0) for phi in (360.0, 365.0)]
+    results += [sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+                for phi in np.arange(370.0, 420.0, 5.0)]
+    for r in results:
+        finite = all(np.isfinite(getattr(r, k)) for k in (
+            'friction_force_n', 'moft_m', 'eccentricity_top_m', 'power_loss_w'))
+        assert finite or not r.converged
+    assert results[-1].converged
