@@ -22,7 +22,7 @@ STAMP_REQ := $(VENV)/.stamp-requirements
 STAMP_MSGS := $(VENV)/.stamp-skirt-msgs
 STAMP_PKG := $(VENV)/.stamp-skirt-ros
 
-.PHONY: help setup demo test clean distclean
+.PHONY: help setup demo test browser clean distclean
 
 help:
 	@echo "make demo       set up .venv and run the demo (.venv/bin/skirt demo)"
@@ -43,8 +43,19 @@ demo: setup
 	  $(VENV)/bin/skirt demo --help >&2 || true; exit 1; fi
 	$(VENV)/bin/skirt demo
 
-test: setup
+test: setup browser
 	$(VPY) -m pytest -q test
+
+# Debian's chromium for the Rerun web-viewer test (skipped, with the reason, without it).
+browser:
+	@if [ -x /usr/lib/chromium/chromium ]; then :; \
+	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	  echo "make: installing Debian's chromium for the Rerun web-viewer test"; \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq --no-install-recommends chromium >/dev/null; } || \
+	  echo "make: installing chromium failed; the browser test will be skipped" >&2; \
+	else echo "make: no chromium (as root: apt-get install -y chromium);" \
+	  "the browser test will be skipped" >&2; fi
 
 # 1. The virtual environment itself (never recreated when it exists).
 $(STAMP_VENV):
