@@ -10,6 +10,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 import multiprocessing
 import os
+import sys
 import time
 
 import numpy as np
@@ -198,7 +199,12 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
             failures.append(f'{case.label}: {type(error).__name__}: {error}')
             progress.done(case.label, failed=True)
             continue
-        if cache is not None:
+        if result.key != case.key():
+            # The worker hashed other code (a Dask worker with another skirt_ros): its
+            # result is used but not cached under this solver's key.
+            sys.stderr.write(f'{case.label}: the worker ran another solver version '
+                             f'(key {result.key[:12]}, here {case.key()[:12]}); not cached\n')
+        elif cache is not None:
             cache.store(case, result)
         results[todo[k]] = result
         progress.done(case.label)

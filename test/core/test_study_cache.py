@@ -3,8 +3,10 @@
 import io
 
 import numpy as np
+import pytest
 
 from skirt_ros.core.results import CYCLE_SCALAR_NAMES
+from skirt_ros.study import execute
 from skirt_ros.study.cache import ResultCache
 from skirt_ros.study.cases import Case
 from skirt_ros.study.execute import CaseResult, SERIES_NAMES
@@ -112,3 +114,37 @@ def test_no_temporary_files_are_left_behind(tmp_path):
     cache, case = ResultCache(tmp_path), make_case()
     cache.store(case, make_result(case))
     assert sorted(p.suffix for p in tmp_path.iterdir()) == ['.json', '.npz']
+
+
+def test_run_cases_caches_each_result_and_reports_failed_cases(tmp_path, monkeypatch):
+    good, bad = make_case(), make_case(rpm=2000.0)
+    bad.label = 'SAE-30 fast'
+
+    def fake_run(case):
+        if case is bad:
+            raise ValueError('diverged')
+        return make_result(case)
+
+    monkeypatch.setattr(execute, 'run_case', fake_run)
+    cache = ResultCache(tmp_path)
+    with pytest.raises(execute.StudyError,
+                       match='1 of 2 cases failed: SAE-30 fast: ValueError: diverged'):
+        execute.run_cases([bad, good], jobs=1, cache=cache)
+    assert cache.load(bad) is None
+    assert_same(cache.load(good), make_result(good))
+    # The next run computes only what failed.
+    calls = []
+    monkeypatch.setattr(execute, 'run_case', lambda case: calls.append(case) or
+                        make_result(case))
+    results = execute.run_cases([bad, good], jobs=1, cache=cache)
+    assert calls == [bad] and [r.from_cache for r in results] == [False, True]
+
+
+def test_a_result_of_another_solver_is_used_but_not_cached(tmp_path, monkeypatch, capsys):
+    case = make_case()
+    foreign = make_result(case)
+    foreign.key = 'f' * 64  # what a worker with other solver sources computes
+    monkeypatch.setattr(execute, 'run_case', lambda c: foreign)
+    assert execute.run_cases([case], jobs=1, cache=ResultCache(tmp_path)) == [foreign]
+    assert not list(tmp_path.iterdir())
+    assert 'the worker ran another solver version' in capsys.readouterr().err
