@@ -1,10 +1,10 @@
 """
 The paper's study: the oils compared, the Stribeck curve, and FMEP against C_f.
 
-skirt study oils      table, crank-angle plots and film snapshots per oil
-skirt study stribeck  effective friction coefficient against the Stribeck number
-skirt study cf        FMEP against the boundary friction coefficient, per oil
-Cases run in parallel and are cached; see docs/STUDY.md.
+`skirt study oils` tables and plots each oil against crank angle, with film
+snapshots; `skirt study stribeck` plots the effective friction coefficient against
+the Stribeck number; `skirt study cf` tables FMEP against the boundary friction
+coefficient. Cases run in parallel and are cached (docs/STUDY.md).
 """
 
 from pathlib import Path
