@@ -65,7 +65,9 @@ skirt_solver:
     solver:
       step_deg: 5.0                 # crank step of the published cadence
       mode: converged               # converged (iterate to the tolerances) | linearized (experimental)
-      substeps: 5                   # solver sub-steps inside one step: 1 deg, see docs/SOLVER.md
+      substeps: 1                   # solver sub-steps inside one step (outside the firing window)
+      firing_substeps: 5            # sub-steps in the firing window: 1 deg, see docs/SOLVER.md
+      firing_window_deg: [340.0, 480.0]   # crank-angle window of the firing sub-steps
       time_error_tolerance: 0.0     # step error estimate / clearance to halve a step (0 = off)
       max_iterations: 30
       pressure_tolerance: 1.0e-4    # linearized mode only (see the parameter description)

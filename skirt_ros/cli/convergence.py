@@ -1,10 +1,11 @@
 """
 Grid and time-step convergence of the cycle results (a table anyone can rerun).
 
-Two studies from the same configuration: grids coarse / default / fine at the
-configured step, and steps of 5, 2.5 and 1 deg (solver sub-steps inside the
-5 deg cadence) on the default grid. Each case runs until periodic; the table
-gives each figure and its difference from the finest case of its study.
+Two studies from the same configuration: grids coarse / default / fine with
+the configured stepping, and the configured stepping (finer in the firing
+window) beside uniform steps of 5, 2.5, 1 and 0.5 deg (solver sub-steps inside
+the 5 deg cadence) on the default grid. Each case runs until periodic; the
+table gives each figure and its difference from the finest case of its study.
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -50,9 +51,11 @@ def _cases(base, pressure, grid_factors, substeps):
         cfg = base.updated({'grid.n_circumferential': nc, 'grid.n_axial': na})
         cases.append((cfg, pressure, f'grid {na} x {2 * nc}', 'grid'))
     for n in substeps:
-        cfg = base.updated({'solver.substeps': n})
+        cfg = base.updated({'solver.substeps': n, 'solver.firing_substeps': n})
         step = base.solver.step_deg / n
         cases.append((cfg, pressure, f'step {step:g} deg', 'time'))
+    # The configured stepping (finer in the firing window), against the uniform steps.
+    cases.insert(len(grid_factors), (base, pressure, 'configured steps', 'time'))
     return cases
 
 

@@ -148,8 +148,12 @@ PARAMETERS = (
     Parameter('solver.mode', 'converged', str, choices=('linearized', 'converged'),
               description='linearized: one Newton step on the eccentricity rates per step '
               '(sets kept feasible); converged: iterate to the tolerances'),
-    _p('solver.substeps', 5, int, 1, 100, '', 'solver sub-steps inside one step',
+    _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
+    _p('solver.firing_substeps', 5, int, 1, 100, '',
+       'sub-steps inside one step in the firing window (contact and fast secondary motion)'),
+    _p('solver.firing_window_deg', [340.0, 480.0], list, unit='deg',
+       description='crank-angle window [start, end] of the firing sub-steps; [] = none'),
     _p('solver.time_error_tolerance', 0.0, float, 0.0, 1.0, '',
        'estimated local error of e per step, relative to the clearance, above which the '
        'step is redone with twice the sub-steps (0 = off; experimental)',
@@ -397,6 +401,8 @@ class SolverConfig:
     step_deg: float
     mode: str
     substeps: int
+    firing_substeps: int
+    firing_window_deg: tuple
     time_error_tolerance: float
     max_iterations: int
     pressure_tolerance: float
@@ -445,6 +451,11 @@ def resolve_oil(values, oils=None):
 
 def _check_cross_keys(values):
     """Refuse combinations of valid values that are invalid together."""
+    window = values['solver.firing_window_deg']
+    if len(window) not in (0, 2) or (len(window) == 2 and not (
+            0.0 <= window[0] < window[1] <= 720.0)):
+        raise ConfigError(f'solver.firing_window_deg = {list(window)!r}: must be [] or '
+                          '[start, end] with 0 <= start < end <= 720 deg')
     step = values['solver.step_deg']
     n = 720.0 / step
     if abs(n - round(n)) > 1e-9 * n:

@@ -140,7 +140,7 @@ class Simulation:
             self.close_cycle()
         t0 = time.perf_counter()
         p_prev = cylinder_pressure_pa if self._pressure_pa is None else self._pressure_pa
-        n_sub = self.config.solver.substeps
+        n_sub = self._substeps(prev, d_phi)
         saved = self._snapshot()
         iterations = 0
         # A step that does not converge, or whose error estimate is above the tolerance,
@@ -160,6 +160,18 @@ class Simulation:
         self._cycle_steps.append(result)
         self.last = result
         return result
+
+    def _substeps(self, prev_deg, d_phi):
+        """Sub-steps of the step from prev_deg over d_phi: finer where it meets the firing window."""
+        solver = self.config.solver
+        if len(solver.firing_window_deg) == 2:
+            start, end = solver.firing_window_deg
+            lo = prev_deg % 720.0
+            hi = lo + d_phi
+            # The step (lo, hi] may wrap past 720: test it and its copy one cycle back.
+            if any(a < end and b > start for a, b in ((lo, hi), (lo - 720.0, hi - 720.0))):
+                return solver.firing_substeps
+        return solver.substeps
 
     def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub):
         """Advance d_phi from prev_deg in n_sub sub-steps; return (last state, iterations, ok)."""

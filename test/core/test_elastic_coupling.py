@@ -8,7 +8,8 @@ from skirt_ros.core.elastic import build_fe_compliance, DenseCompliance
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.simulation import Simulation
 
-FLAT = {'grid.n_axial': 12, 'grid.n_circumferential': 8, 'solver.substeps': 1}
+FLAT = {'grid.n_axial': 12, 'grid.n_circumferential': 8, 'solver.substeps': 1,
+        'solver.firing_window_deg': []}
 
 
 @pytest.fixture(scope='module')

@@ -31,7 +31,8 @@ def run_steps(sim, n, pressure, speed_rpm=1000.0):
 def test_massless_piston_is_in_static_balance(n_steps):
     """With m_p = m_a = I_p = 0 the film, contact and friction balance F and M exactly."""
     cfg = SimConfig.from_flat({'grid.n_axial': 12, 'grid.n_circumferential': 8,
-                               'solver.substeps': 1, 'solver.eccentricity_tolerance': 1e-6,
+                               'solver.substeps': 1, 'solver.firing_window_deg': [],
+                               'solver.eccentricity_tolerance': 1e-6,
                                'piston.mass_kg': 0.0, 'piston.pin_mass_kg': 0.0,
                                'piston.rotary_inertia_kg_m2': 0.0})
     sim = Simulation(cfg)
@@ -110,7 +111,8 @@ def test_bad_step_input_is_refused_with_the_value():
 def test_a_hard_step_is_recovered_or_flagged_never_raised():
     """A 30 MPa pressure spike at firing TDC: the stepper returns finite values or a flag."""
     cfg = SimConfig.from_flat({'grid.n_axial': 12, 'grid.n_circumferential': 8,
-                               'solver.substeps': 1, 'solver.max_iterations': 8})
+                               'solver.substeps': 1, 'solver.firing_window_deg': [],
+                               'solver.max_iterations': 8})
     sim = Simulation(cfg)
     pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
     results = [sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
@@ -123,3 +125,20 @@ def test_a_hard_step_is_recovered_or_flagged_never_raised():
             'friction_force_n', 'moft_m', 'eccentricity_top_m', 'power_loss_w'))
         assert finite or not r.converged
     assert results[-1].converged
+
+
+def test_steps_in_the_firing_window_are_sub_stepped():
+    """Steps that overlap (340, 480) deg take firing_substeps; the others take substeps."""
+    sim = Simulation(SimConfig.from_flat({'solver.substeps': 1, 'solver.firing_substeps': 5,
+                                          'solver.firing_window_deg': [340.0, 480.0]}))
+    assert sim._substeps(330.0, 5.0) == 1        # (330, 335]
+    assert sim._substeps(335.0, 5.0) == 1        # (335, 340] only touches the window
+    assert sim._substeps(340.0, 5.0) == 5
+    assert sim._substeps(475.0, 5.0) == 5
+    assert sim._substeps(480.0, 5.0) == 1
+    wrap = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [700.0, 720.0]}))
+    assert wrap._substeps(715.0, 5.0) == 5        # (715, 720]: the last step of the cycle
+    assert wrap._substeps(0.0, 5.0) == 1
+    early = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [0.0, 10.0]}))
+    assert early._substeps(715.0, 5.0) == 1       # (715, 720] = (-5, 0]
+    assert early._substeps(0.0, 5.0) == 5

@@ -11,7 +11,8 @@ from skirt_ros.core.runner import CYCLE_KEYS, LAST_CYCLE_KEYS, run_cycles
 from skirt_ros.io import mcap_read, messages, offline
 
 COARSE = ['--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
-          '--set', 'solver.step_deg=10', '--set', 'solver.substeps=1']
+          '--set', 'solver.step_deg=10', '--set', 'solver.substeps=1',
+          '--set', 'solver.firing_window_deg=[]']
 
 
 def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
@@ -25,7 +26,8 @@ def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
     assert set(data['last_cycle']) == set(LAST_CYCLE_KEYS)
     assert len(data['last_cycle']['crank_angle_deg']) == 72
     cfg = SimConfig.from_flat({'grid.n_axial': 8, 'grid.n_circumferential': 5,
-                               'solver.step_deg': 10.0, 'solver.substeps': 1})
+                               'solver.step_deg': 10.0, 'solver.substeps': 1,
+                               'solver.firing_window_deg': []})
     direct = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=2)
     assert data['cycles'][1]['fmep_pa'] == pytest.approx(direct.cycles[1].fmep_pa, rel=1e-12)
 
