@@ -162,7 +162,7 @@ class Simulation:
         return result
 
     def _substeps(self, prev_deg, d_phi):
-        """Sub-steps of the step from prev_deg over d_phi: finer where it meets the firing window."""
+        """Sub-steps of the step from prev_deg over d_phi: finer where it meets the window."""
         solver = self.config.solver
         if len(solver.firing_window_deg) == 2:
             start, end = solver.firing_window_deg
