@@ -291,7 +291,10 @@ class Simulation:
                'a0': a0, 'ext': ext, 'conrod': conrod, 'modes': modes,
                'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
         tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
-        x, state, it, converged = self._solve(np.concatenate(start), ctx, tol_e)
+        # Trials far off (a diverging sub-step before it is redone) may overflow; they are
+        # rejected by their infinite residual, so the warnings carry no information.
+        with np.errstate(over='ignore', invalid='ignore'):
+            x, state, it, converged = self._solve(np.concatenate(start), ctx, tol_e)
         h, theta = state['h'], state['theta']
         self._history = (self.e.copy(), self.e_rate.copy(), self.content_m, dt)
         self.e, self.e_rate = e_hist + x[:2] * (dt / a0), x[:2].copy()
@@ -432,7 +435,7 @@ class Simulation:
         """Size of a residual in N: force, moment over the skirt length, modal forces."""
         scaled = np.array(residual, dtype=float)
         scaled[1] /= self.config.piston.skirt_length_m
-        return float(np.sqrt(np.sum(scaled * scaled)))
+        return float(np.linalg.norm(scaled))    # scaled internally: no overflow
 
     def _state_at(self, x, ctx, guess=None):
         """Solve the lands at x; a trial the lands cannot take gets an infinite residual."""
