@@ -573,11 +573,16 @@ class Simulation:
         dx = np.roll(x, -1) - x
         work = -float(np.sum(0.5 * (f + np.roll(f, -1)) * dx))
         moft = np.array([s.moft_m for s in steps])
-        ecc = np.array([[s.eccentricity_top_m, s.eccentricity_bottom_m] for s in steps])
+        # Periodic residual: the eccentricities against the previous cycle at the same
+        # crank angles (a cycle that started mid-way compares where both have steps).
+        ecc = {s.crank_angle_deg: (s.eccentricity_top_m, s.eccentricity_bottom_m)
+               for s in steps}
         residual = float('nan')
-        if self._previous_cycle is not None and self._previous_cycle.shape == ecc.shape:
-            residual = float(np.max(np.abs(ecc - self._previous_cycle))
-                             / self.config.piston.radial_clearance_m)
+        common = sorted(set(ecc) & set(self._previous_cycle or ()))
+        if common:
+            diff = [abs(a - b) for phi in common
+                    for a, b in zip(ecc[phi], self._previous_cycle[phi])]
+            residual = max(diff) / self.config.piston.radial_clearance_m
         self._previous_cycle = ecc
         self._summary = CycleSummary(
             cycle=self.cycle, speed_rpm=float(np.mean([s.speed_rpm for s in steps])),

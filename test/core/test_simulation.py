@@ -142,3 +142,18 @@ def test_steps_in_the_firing_window_are_sub_stepped():
     early = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [0.0, 10.0]}))
     assert early._substeps(715.0, 5.0) == 1       # (715, 720] = (-5, 0]
     assert early._substeps(0.0, 5.0) == 5
+
+
+def test_periodic_residual_compares_the_same_crank_angles():
+    """A first cycle that starts mid-way still gives the next cycle a residual."""
+    cfg = small_config()
+    sim = Simulation(cfg)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    for phi in list(np.arange(400.0, 720.0, 10.0)) + list(np.arange(0.0, 730.0, 10.0)):
+        sim.step(phi % 720.0, float(pressure.pressure_pa(phi % 720.0)), 1000.0)
+        summary = sim.pop_cycle_summary()
+        if summary is not None and summary.cycle == 1:
+            assert np.isfinite(summary.periodic_residual)
+            assert summary.periodic_residual > 0.0
+            return
+    pytest.fail('cycle 1 was not closed')
