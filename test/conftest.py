@@ -5,29 +5,16 @@ Discovery is limited to this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST),
 and each test module gets a ROS_DOMAIN_ID that no other pytest run here holds.
 """
 
-import fcntl
 import os
 
 import pytest
-
-# 1-101 are the domain ids safe on every platform; 0 (the default) is left to people.
-DOMAIN_IDS = range(1, 102)
-LOCK_DIR = os.path.join('/tmp', 'skirt_ros-ros-domains')
+from skirt_ros.processes import DOMAIN_IDS, reserve_domain_id
 
 
+# DOMAIN_IDS = 1-101, the ids safe on every platform; 0 (the default) is left to people.
 def lock_domain_id():
     """Reserve a ROS domain id machine-wide; return (id, open lock file), or fail."""
-    os.makedirs(LOCK_DIR, exist_ok=True)
-    for domain_id in DOMAIN_IDS:
-        lock = open(os.path.join(LOCK_DIR, f'{domain_id}.lock'), 'w')
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            continue
-        return domain_id, lock
-    raise RuntimeError(f'all ROS domain ids {DOMAIN_IDS.start}-{DOMAIN_IDS.stop - 1} are '
-                       f'held by other test runs (locks in {LOCK_DIR})')
+    return reserve_domain_id(DOMAIN_IDS)
 
 
 _session_lock = None

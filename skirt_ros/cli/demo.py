@@ -6,7 +6,6 @@ and the Rerun recording into the output directory. When the solver is slower tha
 real time, the virtual engine runs slower (rate_factor < 1) so no input is lost.
 """
 
-import fcntl
 import os
 from pathlib import Path
 import signal
@@ -15,8 +14,8 @@ import sys
 import time
 
 from skirt_ros.core.config import ConfigError
+from skirt_ros.processes import reserve_domain_id, stop_process
 
-DOMAIN_LOCK_DIR = os.path.join('/tmp', 'skirt_ros-ros-domains')  # shared with the tests
 TABLE = ('cycle', 'fmep_pa', 'friction_work_j', 'mean_power_loss_w', 'min_moft_m',
          'max_hydrodynamic_pressure_pa', 'periodic_residual')
 
@@ -39,17 +38,8 @@ def add_arguments(parser):
 
 
 def lock_free_domain_id():
-    """Reserve a ROS domain id no test or other demo holds; return (id, lock file)."""
-    os.makedirs(DOMAIN_LOCK_DIR, exist_ok=True)
-    for domain_id in range(101, 0, -1):
-        lock = open(os.path.join(DOMAIN_LOCK_DIR, f'{domain_id}.lock'), 'w')
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
-            continue
-        return domain_id, lock
-    raise RuntimeError(f'no free ROS domain id (all locked in {DOMAIN_LOCK_DIR})')
+    """Reserve a ROS domain id no test or other demo holds (from the top down)."""
+    return reserve_domain_id(range(101, 0, -1))
 
 
 def solver_step_s(config, n_warmup=3, n_timed=6):
@@ -79,18 +69,6 @@ def _ros_args(params_file, params):
     for key, value in params:
         args += ['-p', f'{key}:={value}']
     return args
-
-
-def _stop(proc, timeout_s=20.0):
-    """SIGINT, wait, kill if needed; return the exit code."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
 
 
 def _row(summary):
@@ -198,8 +176,8 @@ def _run_processes(params_file, node_params, engine_params, domain_id, cycles, t
     except KeyboardInterrupt:
         print('skirt demo: interrupted', file=sys.stderr)
     finally:
-        rc_engine = _stop(engine)
-        rc_solver = _stop(solver)
+        rc_engine = stop_process(engine)
+        rc_solver = stop_process(solver)
         executor.shutdown()
         node.destroy_node()
         context.try_shutdown()

@@ -8,7 +8,6 @@ subprocesses on an isolated ROS domain with localhost discovery, on a small grid
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
@@ -33,6 +32,7 @@ from skirt_ros.io import mcap_read
 from skirt_ros.io.config_file import load_oils, load_sim_config
 from skirt_ros.io.messages import cycle_msg_to_summary, state_msg_to_dict, time_from_ns
 from skirt_ros.io.messages import time_to_ns
+from skirt_ros.processes import stop_process as stop
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = str(REPO / 'config' / 'skirt.yaml')
@@ -56,18 +56,6 @@ def start(module, log_path, *params):
     log = open(log_path, 'w')
     return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
                             stderr=subprocess.STDOUT, text=True)
-
-
-def stop(proc, timeout_s=20.0):
-    """SIGINT, wait; return the exit code (kill after timeout_s)."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
 
 
 def sim_config(*params):
