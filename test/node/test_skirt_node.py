@@ -438,8 +438,10 @@ def test_solver_behind_skips_whole_cycles_and_always_advances_one_step(probe, tm
         # inputs took 0.96 s: far less than the solver needs for 577 steps
 
         def drained():
+            # Diagnostics come at 1 Hz: wait for one that has seen every published state.
             solver = probe.diags and probe.diagnostics()['skirt_solver: solver']
-            return solver and solver['steps_queued'] == '0' and int(solver['steps_solved']) > 0
+            return (solver and solver['steps_queued'] == '0' and
+                    0 < int(solver['steps_solved']) == len(probe.states))
         assert probe.wait(drained, 120, node)
     finally:
         stop(node)
