@@ -6,9 +6,7 @@ import shlex
 import sys
 import time
 
-from skirt_ros.cli.sim import add_config_arguments, config_from_args, make_simulation
-from skirt_ros.cli.sim import pressure_from_args
-from skirt_ros.core.config import ConfigError
+from skirt_ros.cli.sim import add_config_arguments, load_case, make_simulation
 
 
 def add_arguments(parser):
@@ -39,13 +37,11 @@ def _timed_cycles(sim, config, pressure, cycles, on_step=None):
 
 def run(args):
     """Run `skirt bench`; print JSON figures and the command that produced them."""
-    try:
-        from threadpoolctl import threadpool_limits
-        config = config_from_args(args)
-        pressure = pressure_from_args(args, config)
-    except (ConfigError, ValueError, OSError) as err:
-        print(f'skirt bench: {err}', file=sys.stderr)
+    from threadpoolctl import threadpool_limits
+    case = load_case(args, 'bench')
+    if case is None:
         return 2
+    config, pressure = case
     sink = None
     with threadpool_limits(limits=1):
         sim = make_simulation(config)

@@ -12,7 +12,7 @@ from concurrent.futures import ProcessPoolExecutor
 import json
 import sys
 
-from skirt_ros.cli.sim import add_config_arguments, config_from_args, pressure_from_args
+from skirt_ros.cli.sim import add_config_arguments, load_case
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.runner import run_cycles
 
@@ -82,9 +82,11 @@ def markdown(rows):
 
 def run(args):
     """Run `skirt convergence`; print the table."""
+    case = load_case(args, 'convergence')
+    if case is None:
+        return 2
+    base, pressure = case
     try:
-        base = config_from_args(args)
-        pressure = pressure_from_args(args, base)
         grid_factors = [float(x) for x in args.grid_factors.split(',')]
         substeps = [int(x) for x in args.substeps.split(',')]
         cases = _cases(base, pressure, grid_factors, substeps)

@@ -48,6 +48,16 @@ def pressure_from_args(args, config):
     return CylinderPressureModel(config.engine, config.pressure_model)
 
 
+def load_case(args, command):
+    """Return (config, pressure) from the shared options, or None after printing the error."""
+    try:
+        config = config_from_args(args)
+        return config, pressure_from_args(args, config)
+    except (ConfigError, ValueError, OSError) as err:
+        print(f'skirt {command}: {err}', file=sys.stderr)
+        return None
+
+
 def make_simulation(config):
     """Build a Simulation with the compliance operator the configuration asks for."""
     el = config.elastic
@@ -110,12 +120,10 @@ def print_cycle(summary):
 
 def run(args):
     """Run `skirt sim`; return the exit code."""
-    try:
-        config = config_from_args(args)
-        pressure = pressure_from_args(args, config)
-    except (ConfigError, ValueError, OSError) as err:
-        print(f'skirt sim: {err}', file=sys.stderr)
+    case = load_case(args, 'sim')
+    if case is None:
         return 2
+    config, pressure = case
     if args.mcap and not args.input:
         print('skirt sim: --mcap needs --input (a recorded log to run on)', file=sys.stderr)
         return 2

@@ -280,12 +280,6 @@ class Problem:
                 op.sp[:-1] -= cf
         return op
 
-    def residual(self, p, theta):
-        """Mass balance of every cell [m^3/s]: outflow + storage; zero rows at imposed nodes."""
-        res = (self.jac_p.matvec(p / self.p_scale) + self.jac_theta.matvec(theta)
-               - self.storage_per_s * self.grid.area * self.r_hist)
-        return np.where(self.free, res, 0.0)
-
     def s_flux(self, p, theta):
         """Volume flux through each s face [m^3/s] (total over the face width)."""
         grid = self.grid
@@ -335,6 +329,11 @@ class SetSystem:
         if pr.storage_per_s:
             b -= pr.storage_per_s * pr.a0 * grid.area * g_m * self.active
         return np.where(pr.free, b, 0.0)
+
+    def superposed_fields(self, z, d_x):
+        """Fields after the unknowns move by d_x, from z = (solution, d solution / d x_j...)."""
+        with np.errstate(over='ignore', invalid='ignore'):
+            return self.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
 
     def fields(self, z):
         """Gauge pressure [Pa] and fill fraction from the unknowns."""

@@ -1,6 +1,6 @@
 """Whole-cycle runs of a Simulation on a cylinder-pressure model or trace (no ROS)."""
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 import time
 
 import numpy as np
@@ -38,10 +38,6 @@ class RunResult:
             'last_cycle': {k: [clean(getattr(s, k)) for s in self.last_cycle]
                            for k in LAST_CYCLE_KEYS},
         }
-
-    def summary_rows(self):
-        """Return the cycle summaries as plain dicts."""
-        return [asdict(c) for c in self.cycles]
 
 
 def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm=None,

@@ -395,8 +395,7 @@ class Simulation:
         p, theta = np.zeros(shape), np.ones(shape)
         tol = 10.0 * self.config.solver.pressure_tolerance
         for (system, z), sl, sets in zip(state['linear'], self.grid.land_slices, self.sets):
-            with np.errstate(over='ignore', invalid='ignore'):
-                p_l, th_l = system.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
+            p_l, th_l = system.superposed_fields(z, d_x)
             # A cavitated node keeps its oil content while the gap changes.
             th_l = np.where(system.cavitated, th_l * state['h'][:, sl] / h[:, sl], th_l)
             # Accept switches below the tolerance, projected onto p >= 0, fill <= 1.
@@ -474,9 +473,7 @@ class Simulation:
             if guess is not None and 'linear' in guess:
                 system, z = guess['linear'][k]
                 if np.array_equal(system.cavitated, sets.cavitated & prob.free):
-                    d_x = x - guess['x']
-                    with np.errstate(over='ignore', invalid='ignore'):
-                        p_l, th_l = system.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
+                    p_l, th_l = system.superposed_fields(z, x - guess['x'])
                     if np.all(np.isfinite(p_l)) and np.all(np.isfinite(th_l)):
                         sets.update(p_l, th_l)
                         sets.forget_cycles()
