@@ -25,8 +25,8 @@ from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
 from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
 from skirt_ros.core.results import CycleSummary, StepResult
-from skirt_ros.core.reynolds import ActiveSet, DIRICHLET, NEUMANN, Problem, ReynoldsGrid
-from skirt_ros.core.reynolds import SetSystem, violations
+from skirt_ros.core import land_kernel
+from skirt_ros.core.reynolds import DIRICHLET, NEUMANN, ReynoldsGrid, violations
 from skirt_ros.core.rheology import oil_temperature_c
 
 
@@ -75,12 +75,14 @@ class Simulation:
         self.dh_de = np.stack([-(1.0 - y_frac)[:, None] * g.cos_theta[None, :],
                                -y_frac[:, None] * g.cos_theta[None, :]])
         nc = g.n_circumferential
-        self.lands = (
+        # Imposed pressure (p = 0) on the c edge of each land that faces the other land's
+        # gap (lo, hi); the thrust plane is a symmetry line (zero gradient).
+        self.land_dirichlet_c = np.array([[False, True], [True, False]])
+        self.lands = tuple(
             ReynoldsGrid(g.n_axial, nc, g.axial_spacing_m, g.circumferential_spacing_m,
-                         c_lo=NEUMANN, c_hi=DIRICHLET),
-            ReynoldsGrid(g.n_axial, nc, g.axial_spacing_m, g.circumferential_spacing_m,
-                         c_lo=DIRICHLET, c_hi=NEUMANN),
-        )
+                         c_lo=DIRICHLET if lo else NEUMANN, c_hi=DIRICHLET if hi else NEUMANN)
+            for lo, hi in self.land_dirichlet_c)
+        self.land_free = np.array([~land.dirichlet for land in self.lands])
         self.set_oil(config.oil.vogel)
         self.set_boundary_friction_coefficient(config.contact.boundary_friction_coefficient)
         self.contact = make_contact_model(config.contact)
@@ -107,7 +109,9 @@ class Simulation:
         self._points = []        # (e, dt) of the last sub-steps, for the error estimate
         self.step_error_m = 0.0
         self.content_m = None    # oil content r = fill * h of every node
-        self.sets = [None, None]
+        # Cavitated nodes of each land (n_lands, n_axial, n_circumferential), kept from step
+        # to step as the start of the next active-set solve.
+        self.sets = np.zeros((2, self.grid.n_axial, self.grid.n_circumferential), dtype=bool)
         self.elastic_m = np.zeros(shape)
         self._modal = None       # (operator, modes, compliances) of the elastic coupling
         self.modal_amplitudes_m = None
@@ -209,7 +213,7 @@ class Simulation:
 
     def _snapshot(self):
         """Copy of the state a step changes, to redo the step."""
-        sets = [None if s is None else s.cavitated.copy() for s in self.sets]
+        sets = self.sets.copy()
         amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
         return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
                 self.elastic_m.copy(), amplitudes, list(self._points))
@@ -219,9 +223,7 @@ class Simulation:
         (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
          self.modal_amplitudes_m, points) = saved
         self._points = list(points)
-        for active_set, cavitated in zip(self.sets, sets):
-            if active_set is not None:
-                active_set.cavitated = cavitated.copy()
+        self.sets = sets.copy()
         self.e, self.e_rate = self.e.copy(), self.e_rate.copy()
 
     def pop_cycle_summary(self):
@@ -394,12 +396,15 @@ class Simulation:
         shape = self.grid.shape
         p, theta = np.zeros(shape), np.ones(shape)
         tol = 10.0 * self.config.solver.pressure_tolerance
-        for (system, z), sl, sets in zip(state['linear'], self.grid.land_slices, self.sets):
-            p_l, th_l = system.superposed_fields(z, d_x)
+        z, scales, solved = state['linear']
+        for k, sl in enumerate(self.grid.land_slices):
+            free, cav = self.land_free[k], solved[k]
+            z_l = z[k][0] + np.tensordot(d_x, z[k][1:], axes=1)
+            p_l = np.where(free & ~cav, z_l * scales[k], 0.0)
             # A cavitated node keeps its oil content while the gap changes.
-            th_l = np.where(system.cavitated, th_l * state['h'][:, sl] / h[:, sl], th_l)
+            th_l = np.where(cav, z_l * state['h'][:, sl] / h[:, sl], 1.0)
             # Accept switches below the tolerance, projected onto p >= 0, fill <= 1.
-            to_cav, to_act = violations(sets.free, sets.cavitated, p_l, th_l, tol)
+            to_cav, to_act = violations(free, cav, p_l, th_l, tol)
             if to_cav.any() or to_act.any():
                 return None
             p[:, sl], theta[:, sl] = np.maximum(p_l, 0.0), np.minimum(th_l, 1.0)
@@ -452,43 +457,21 @@ class Simulation:
         Solve the lands exactly at x: fields, residual and its Jacobian (superposition).
 
         guess, a state solved near x, predicts the cavitated sets at x by
-        superposition, which usually saves the set iterations.
+        superposition, which usually saves the set iterations. None if the lands
+        cannot be solved (a singular matrix).
         """
         g = ctx['g']
-        n_x = g.shape[0]
         h = ctx['h_base'] + np.tensordot(x, g, axes=1)
-        shape = self.grid.shape
-        p, theta = np.zeros(shape), np.ones(shape)
-        dp = np.zeros((n_x,) + shape)
-        linear = []
-        for k, (rgrid, sl) in enumerate(zip(self.lands, self.grid.land_slices)):
-            prob = Problem(rgrid, h[:, sl], ctx['mu'], ctx['u_liner'],
-                           r_hist_m=ctx['r_hist'][:, sl], storage_per_s=1.0 / ctx['dt'],
-                           a0=ctx['a0'])
-            if self.sets[k] is None:
-                self.sets[k] = ActiveSet(prob)
-            sets = self.sets[k]
-            sets.free = prob.free
-            sets.forget_cycles()
-            if guess is not None and 'linear' in guess:
-                system, z = guess['linear'][k]
-                if np.array_equal(system.cavitated, sets.cavitated & prob.free):
-                    p_l, th_l = system.superposed_fields(z, x - guess['x'])
-                    if np.all(np.isfinite(p_l)) and np.all(np.isfinite(th_l)):
-                        sets.update(p_l, th_l)
-                        sets.forget_cycles()
-            for _ in range(200):
-                system = SetSystem(prob, sets.cavitated)
-                z0 = system.factors.solve(system.b)
-                p_l, th_l = system.fields(z0)
-                if sets.update(p_l, th_l) == 0:
-                    break
-            p[:, sl], theta[:, sl] = p_l, th_l
-            # Solution per unit of each unknown at this set (superposition).
-            z = system.factors.solve(np.stack([system.film_rhs(g[j][:, sl])
-                                               for j in range(n_x)]))
-            dp[:, :, sl] = z * (prob.p_scale * system.active)
-            linear.append((system, np.concatenate([z0[None], z])))
+        linear, d_x = None, None
+        if guess is not None and 'linear' in guess:
+            linear, d_x = guess['linear'], x - guess['x']
+        g_grid = self.grid
+        status, p, theta, dp, linear = land_kernel.solve_lands(
+            h, g, ctx['r_hist'], ctx['mu'], ctx['u_liner'], 1.0 / ctx['dt'], ctx['a0'],
+            g_grid.axial_spacing_m, g_grid.circumferential_spacing_m, self.land_dirichlet_c,
+            self.sets, linear, d_x)
+        if status != land_kernel.OK:
+            return None
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
                                ctx['u_piston'], ctx['conrod'])

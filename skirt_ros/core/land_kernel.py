@@ -1,0 +1,354 @@
+"""
+Compiled solve of the skirt's lands: the discretisation of core/reynolds.py in one numba call.
+
+The stepper solves both lands many times per crank step; in Python the
+assembly, the active-set loop and the superposition solves cost far more
+than the arithmetic. This kernel does the same arithmetic as
+`reynolds.Problem`, `SetSystem` and `ActiveSet` (the equality is a test) for
+the skirt's case: sliding along axis 0 with p = 0 imposed on its two end rows,
+a Dirichlet or Neumann c edge per land, a scalar viscosity.
+
+The band LU does not pivot: every column of the matrix is either a Poiseuille
+column (diagonal = sum of the conductances, off-diagonals their negatives) or
+a fill column (diagonal = storage + outflow, one negative off-diagonal), so
+it is column diagonally dominant and elimination without pivoting is stable.
+"""
+
+import numpy as np
+from numba import njit
+
+from skirt_ros.core.reynolds import H_FLOOR_M
+
+# Status codes of solve_lands.
+OK = 0
+SINGULAR = 1
+
+# Complementarity tolerance of the active set (reynolds.ActiveSet's default).
+SET_TOLERANCE = 1e-9
+MAX_SET_ITERATIONS = 200
+# Factorisations done so far (all lands), for benchmarks.
+FACTORIZATIONS = [0]
+
+
+@njit(cache=True)
+def _band_factor(ab, bw):
+    """LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw]."""
+    n = ab.shape[0]
+    for k in range(n):
+        piv = ab[k, bw]
+        if piv == 0.0 or not np.isfinite(piv):
+            return False
+        inv = 1.0 / piv
+        for i in range(k + 1, min(n, k + bw + 1)):
+            col = k - i + bw
+            l_ik = ab[i, col] * inv
+            ab[i, col] = l_ik
+            if l_ik != 0.0:
+                for j in range(k + 1, min(n, k + bw + 1)):
+                    ab[i, j - i + bw] -= l_ik * ab[k, j - k + bw]
+    return True
+
+
+@njit(cache=True)
+def _band_solve(ab, bw, b):
+    """Solve L U x = b in place with the factors of _band_factor."""
+    n = ab.shape[0]
+    for i in range(n):
+        acc = b[i]
+        for j in range(max(0, i - bw), i):
+            acc -= ab[i, j - i + bw] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, min(n, i + bw + 1)):
+            acc -= ab[i, j - i + bw] * b[j]
+        b[i] = acc / ab[i, bw]
+
+
+@njit(cache=True)
+def _fields(z, active, cav, p_scale, p_out, theta_out):
+    """Gauge pressure and fill of a land from the set's unknowns z."""
+    n_s, n_c = active.shape
+    for i in range(n_s):
+        for j in range(n_c):
+            p_out[i, j] = z[i, j] * p_scale if active[i, j] else 0.0
+            theta_out[i, j] = z[i, j] if cav[i, j] else 1.0
+
+
+@njit(cache=True)
+def _update_set(free, cav, p, theta, seen, n_seen):
+    """
+    Switch the nodes that violate p >= 0 or theta <= 1 (block pivot); return the count.
+
+    When the block-switched set was seen before (a cycle), only the worst
+    violator of each kind switches (Murty). seen holds the block-switched sets.
+    """
+    n_s, n_c = free.shape
+    p_max = 1.0
+    for i in range(n_s):
+        for j in range(n_c):
+            p_max = max(p_max, abs(p[i, j]))
+    p_tol = SET_TOLERANCE * p_max
+    new = cav.copy()
+    count = 0
+    worst_cav, worst_act = -1, -1
+    best_cav, best_act = 0.0, 0.0
+    for i in range(n_s):
+        for j in range(n_c):
+            m = i * n_c + j
+            if free[i, j] and not cav[i, j] and p[i, j] < -p_tol:
+                new[i, j] = True
+                count += 1
+                if worst_cav < 0 or -p[i, j] > best_cav:
+                    worst_cav, best_cav = m, -p[i, j]
+            elif cav[i, j] and theta[i, j] > 1.0 + SET_TOLERANCE:
+                new[i, j] = False
+                count += 1
+                if worst_act < 0 or theta[i, j] > best_act:
+                    worst_act, best_act = m, theta[i, j]
+    if count == 0:
+        return 0, n_seen
+    repeated = False
+    for k in range(n_seen[0]):
+        same = True
+        for i in range(n_s):
+            for j in range(n_c):
+                if seen[k, i, j] != new[i, j]:
+                    same = False
+                    break
+            if not same:
+                break
+        if same:
+            repeated = True
+            break
+    if n_seen[0] < seen.shape[0]:
+        seen[n_seen[0]] = new
+        n_seen[0] += 1
+    if repeated:
+        new[:, :] = cav
+        if worst_cav >= 0:
+            new[worst_cav // n_c, worst_cav % n_c] = True
+        if worst_act >= 0:
+            new[worst_act // n_c, worst_act % n_c] = False
+    cav[:, :] = new
+    return count, n_seen
+
+
+@njit(cache=True)
+def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z,
+                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav):
+    """One land: active-set solve at film h, then the solution per unit of each film g_j."""
+    n_s, n_c = h.shape
+    n_x = g.shape[0]
+    n = n_s * n_c
+    bw = n_c
+    hh = np.empty((n_s, n_c))
+    for i in range(n_s):
+        for j in range(n_c):
+            hh[i, j] = max(h[i, j], H_FLOOR_M)
+    w_s = np.full(n_s, ds)
+    w_s[0] = w_s[-1] = 0.5 * ds
+    w_c = np.full(n_c, dc)
+    if n_c > 1:
+        w_c[0] = w_c[-1] = 0.5 * dc
+    else:
+        w_c[0] = 1.0
+    free = np.ones((n_s, n_c), dtype=np.bool_)
+    free[0, :] = False
+    free[-1, :] = False
+    if n_c > 1:
+        if dir_lo:
+            free[:, 0] = False
+        if dir_hi:
+            free[:, -1] = False
+    # Conductances, Couette fluxes of full faces and storage (reynolds.Problem).
+    g_s = np.empty((n_s - 1, n_c))
+    couette = np.empty((n_s - 1, n_c))
+    g_c = np.zeros((n_s, max(n_c - 1, 0)))
+    store = np.empty((n_s, n_c))
+    sum_g, sum_cf, sum_store = 0.0, 0.0, 0.0
+    for i in range(n_s - 1):
+        for j in range(n_c):
+            hf = 0.5 * (hh[i, j] + hh[i + 1, j])
+            g_s[i, j] = hf ** 3 / (12.0 * mu) * w_c[j] / ds
+            couette[i, j] = 0.5 * u * w_c[j] * hf
+            sum_g += g_s[i, j]
+            sum_cf += abs(couette[i, j])
+    for i in range(n_s):
+        for j in range(n_c - 1):
+            g_c[i, j] = 0.5 * (hh[i, j] ** 3 + hh[i, j + 1] ** 3) / (12.0 * mu) * w_s[i] / dc
+        for j in range(n_c):
+            store[i, j] = s * a0 * w_s[i] * w_c[j] * hh[i, j]
+            sum_store += store[i, j]
+    flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / n
+    p_scale = flux_scale / (sum_g / ((n_s - 1) * n_c)) if flux_scale > 0 else 1.0
+    # Set guess: the guess's fields moved by dx, if the guess was solved on this set.
+    seen = np.zeros((MAX_SET_ITERATIONS + 2, n_s, n_c), dtype=np.bool_)
+    n_seen = np.zeros(1, dtype=np.int64)
+    for i in range(n_s):
+        for j in range(n_c):
+            cav[i, j] = cav[i, j] and free[i, j]
+    if guess:
+        same = True
+        for i in range(n_s):
+            for j in range(n_c):
+                if guess_cav[i, j] != cav[i, j]:
+                    same = False
+        if same:
+            zg = guess_z[0].copy()
+            for k in range(n_x):
+                zg += dx[k] * guess_z[k + 1]
+            _fields(zg, free & ~guess_cav, guess_cav, guess_scale, p, theta)
+            if np.all(np.isfinite(p)) and np.all(np.isfinite(theta)):
+                _update_set(free, cav, p, theta, seen, n_seen)
+                n_seen[0] = 0
+    ab = np.zeros((n, 2 * bw + 1))
+    rhs = np.empty(n)
+    active = np.empty((n_s, n_c), dtype=np.bool_)
+    solved = np.empty((n_s, n_c), dtype=np.bool_)
+    n_factor = 0
+    for _ in range(MAX_SET_ITERATIONS):
+        n_factor += 1
+        solved[:, :] = cav
+        for i in range(n_s):
+            for j in range(n_c):
+                active[i, j] = free[i, j] and not solved[i, j]
+        _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, active,
+                  solved, w_s, w_c)
+        if not _band_factor(ab, bw):
+            return SINGULAR, p_scale, n_factor
+        _band_solve(ab, bw, rhs)
+        z0 = rhs.reshape((n_s, n_c))
+        _fields(z0, active, solved, p_scale, p, theta)
+        count, n_seen = _update_set(free, cav, p, theta, seen, n_seen)
+        if count == 0:
+            break
+    z_out[0] = z0
+    solved_cav[:, :] = solved
+    # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition).
+    for k in range(n_x):
+        b = np.zeros((n_s, n_c))
+        if u != 0.0:
+            for i in range(n_s - 1):
+                for j in range(n_c):
+                    up = i if u >= 0 else i + 1
+                    full = 0.0 if solved[up, j] else 1.0
+                    flux = 0.5 * u * w_c[j] * 0.5 * (g[k, i, j] + g[k, i + 1, j]) * full
+                    b[i, j] -= flux
+                    b[i + 1, j] += flux
+        for i in range(n_s):
+            for j in range(n_c):
+                if s != 0.0 and active[i, j]:
+                    b[i, j] -= s * a0 * w_s[i] * w_c[j] * g[k, i, j]
+                if not free[i, j]:
+                    b[i, j] = 0.0
+        flat = b.reshape(n)
+        _band_solve(ab, bw, flat)
+        for i in range(n_s):
+            for j in range(n_c):
+                z_out[k + 1, i, j] = b[i, j]
+                dp[k, i, j] = b[i, j] * p_scale if active[i, j] else 0.0
+    return OK, p_scale, n_factor
+
+
+@njit(cache=True)
+def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, active, cav,
+              w_s, w_c):
+    """Band matrix and right-hand side of one set (reynolds.SetSystem), p scaled by p_scale."""
+    n_s, n_c = free.shape
+    bw = n_c
+    ab[:, :] = 0.0
+    for i in range(n_s):
+        for j in range(n_c):
+            m = i * n_c + j
+            if not free[i, j]:
+                ab[m, bw] = 1.0
+                rhs[m] = 0.0
+                continue
+            # Row m: mass balance of cell (i, j). Column weights: pressure columns (active)
+            # take the Poiseuille coefficients, fill columns (cavitated) the fill ones,
+            # imposed nodes neither; theta = 1 of active and imposed nodes goes to the rhs.
+            b = s * w_s[i] * w_c[j] * r_hist[i, j]
+            # Poiseuille part.
+            diag_p = 0.0
+            if i < n_s - 1:
+                gg = g_s[i, j] * p_scale
+                diag_p += gg
+                if active[i + 1, j]:
+                    ab[m, bw + n_c] -= gg
+            if i > 0:
+                gg = g_s[i - 1, j] * p_scale
+                diag_p += gg
+                if active[i - 1, j]:
+                    ab[m, bw - n_c] -= gg
+            if j < n_c - 1:
+                gg = g_c[i, j] * p_scale
+                diag_p += gg
+                if active[i, j + 1]:
+                    ab[m, bw + 1] -= gg
+            if j > 0:
+                gg = g_c[i, j - 1] * p_scale
+                diag_p += gg
+                if active[i, j - 1]:
+                    ab[m, bw - 1] -= gg
+            # Fill part: storage and upwind Couette outflow on the diagonal, inflow off it.
+            diag_t = store[i, j]
+            if u > 0:
+                if i < n_s - 1:
+                    diag_t += abs(couette[i, j])
+                if i > 0:
+                    cf = abs(couette[i - 1, j])
+                    if cav[i - 1, j]:
+                        ab[m, bw - n_c] -= cf
+                    else:
+                        b += cf
+            elif u < 0:
+                if i > 0:
+                    diag_t += abs(couette[i - 1, j])
+                if i < n_s - 1:
+                    cf = abs(couette[i, j])
+                    if cav[i + 1, j]:
+                        ab[m, bw + n_c] -= cf
+                    else:
+                        b += cf
+            if cav[i, j]:
+                ab[m, bw] = diag_t
+            else:
+                ab[m, bw] = diag_p
+                b -= diag_t
+            rhs[m] = b
+
+
+def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx):
+    """
+    Solve every land of the skirt at film h (n_s, n_lands * n_c); see _solve_land.
+
+    cav (n_lands, n_s, n_c) is the cavitated set, updated in place. guess is
+    None or (z, p_scale, solved sets) of a solve near h, moved by dx.
+    Returns (status, p, theta, dp, (z, p_scale, solved sets)).
+    """
+    n_lands, n_s, n_c = cav.shape
+    n_x = g.shape[0]
+    p = np.empty(h.shape)
+    theta = np.empty(h.shape)
+    dp = np.empty((n_x,) + h.shape)
+    z = np.empty((n_lands, n_x + 1, n_s, n_c))
+    scales = np.empty(n_lands)
+    solved = np.empty(cav.shape, dtype=bool)
+    for k in range(n_lands):
+        sl = slice(k * n_c, (k + 1) * n_c)
+        p_l, th_l, dp_l = np.empty((n_s, n_c)), np.empty((n_s, n_c)), np.empty((n_x, n_s, n_c))
+        if guess is None:
+            g_z, g_scale, g_cav, use, dx = z[k], 1.0, solved[k], False, np.zeros(n_x)
+        else:
+            g_z, g_scale, g_cav, use = guess[0][k], guess[1][k], guess[2][k], True
+        status, scales[k], n_factor = _solve_land(
+            np.ascontiguousarray(h[:, sl]), np.ascontiguousarray(g[:, :, sl]),
+            np.ascontiguousarray(r_hist[:, sl]), mu, u, s, a0, ds, dc,
+            dirichlet_c[k][0], dirichlet_c[k][1], cav[k], use, g_z, g_scale, g_cav, dx,
+            p_l, th_l, dp_l, z[k], solved[k])
+        FACTORIZATIONS[0] += n_factor
+        if status != OK:
+            return status, None, None, None, None
+        p[:, sl], theta[:, sl], dp[:, :, sl] = p_l, th_l, dp_l
+    return OK, p, theta, dp, (z, scales, solved)

@@ -1,0 +1,98 @@
+"""The compiled land solve equals the Python Reynolds path (Problem, ActiveSet, SetSystem)."""
+
+import numpy as np
+import pytest
+
+from skirt_ros.core import land_kernel
+from skirt_ros.core.config import SimConfig
+from skirt_ros.core.reynolds import Problem, SetSystem, solve_problem
+from skirt_ros.core.simulation import Simulation
+
+
+def _case(u_m_s, e_frac, n_axial=14, n_circ=9):
+    """Film, films per unit rate and history of a skirt with both lands partly cavitated."""
+    cfg = SimConfig.from_flat({'grid.n_axial': n_axial, 'grid.n_circumferential': n_circ})
+    sim = Simulation(cfg)
+    c = cfg.piston.radial_clearance_m
+    h = sim._film(np.array(e_frac) * c)
+    dt = 1e-4
+    # An oil content below the film on part of the skirt makes cavities form and close.
+    rng = np.random.default_rng(7)
+    r_hist = h * np.clip(0.8 + 0.4 * rng.random(h.shape), 0.0, 1.0)
+    g = sim.dh_de * dt
+    return sim, h, g, r_hist, 2.6e-3, u_m_s, 1.0 / dt, 1.5
+
+
+def _python_lands(sim, h, g, r_hist, mu, u, s, a0):
+    """Solve the lands the Python way: reynolds.solve_problem, SetSystem.film_rhs."""
+    p, theta = np.zeros(h.shape), np.ones(h.shape)
+    dp = np.zeros(g.shape)
+    sets = []
+    for rgrid, sl in zip(sim.lands, sim.grid.land_slices):
+        prob = Problem(rgrid, h[:, sl], mu, u, r_hist_m=r_hist[:, sl], storage_per_s=s, a0=a0)
+        p_l, th_l, cav, _, converged = solve_problem(prob)
+        assert converged
+        system = SetSystem(prob, cav)
+        z = system.factors.solve(np.stack([system.film_rhs(gj[:, sl]) for gj in g]))
+        p[:, sl], theta[:, sl] = p_l, th_l
+        dp[:, :, sl] = z * (prob.p_scale * system.active)
+        sets.append(cav)
+    return p, theta, dp, np.array(sets)
+
+
+@pytest.mark.parametrize('u_m_s', [7.5, -4.0, 0.0])
+@pytest.mark.parametrize('e_frac', [(0.7, -0.5), (-0.9, 0.95)])
+def test_kernel_equals_python_path(u_m_s, e_frac):
+    """Pressure, fill, cavitated sets and d p / d x agree to rounding on both lands."""
+    sim, h, g, r_hist, mu, u, s, a0 = _case(u_m_s, e_frac)
+    p_ref, th_ref, dp_ref, sets_ref = _python_lands(sim, h, g, r_hist, mu, u, s, a0)
+    cav = np.zeros(sets_ref.shape, dtype=bool)
+    status, p, theta, dp, linear = land_kernel.solve_lands(
+        h, g, r_hist, mu, u, s, a0, sim.grid.axial_spacing_m,
+        sim.grid.circumferential_spacing_m, sim.land_dirichlet_c, cav, None, None)
+    assert status == land_kernel.OK
+    assert sets_ref.any() and not sets_ref.all()    # the case does cavitate
+    np.testing.assert_array_equal(linear[2], sets_ref)
+    np.testing.assert_array_equal(cav, sets_ref)
+    scale = np.max(np.abs(p_ref))
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(theta, th_ref, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-9 * np.max(np.abs(dp_ref)))
+
+
+def test_set_guess_by_superposition_reaches_the_same_solution():
+    """Started from a nearby solve moved by dx, the kernel ends on the exact solution at h."""
+    sim, h, g, r_hist, mu, u, s, a0 = _case(6.0, (0.6, -0.4))
+    dims = (sim.grid.axial_spacing_m, sim.grid.circumferential_spacing_m, sim.land_dirichlet_c)
+    cav = np.zeros((2,) + (h.shape[0], h.shape[1] // 2), dtype=bool)
+    x0 = np.array([0.0, 0.0])
+    _, _, _, _, guess = land_kernel.solve_lands(h, g, r_hist, mu, u, s, a0, *dims, cav, None,
+                                                None)
+    dx = np.array([0.05, -0.08])     # rates [m/s]: the film moves by g . dx
+    h1 = h + np.tensordot(x0 + dx, g, axes=1)
+    p_ref, th_ref, _, sets_ref = _python_lands(sim, h1, g, r_hist, mu, u, s, a0)
+    status, p, theta, _, _ = land_kernel.solve_lands(h1, g, r_hist, mu, u, s, a0, *dims, cav,
+                                                     guess, dx)
+    assert status == land_kernel.OK
+    np.testing.assert_array_equal(cav, sets_ref)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * np.max(np.abs(p_ref)))
+    np.testing.assert_allclose(theta, th_ref, rtol=0, atol=1e-10)
+
+
+def test_band_lu_without_pivoting_solves_a_column_dominant_system():
+    """The no-pivot band LU reproduces a dense solve of a random column-dominant band matrix."""
+    rng = np.random.default_rng(3)
+    n, bw = 40, 5
+    a = np.zeros((n, n))
+    for k in range(-bw, bw + 1):
+        a += np.diag(rng.normal(size=n - abs(k)), k)
+    a += np.diag(np.abs(a).sum(axis=0) + 0.1)     # column diagonally dominant
+    ab = np.zeros((n, 2 * bw + 1))
+    for m in range(n):
+        for j in range(max(0, m - bw), min(n, m + bw + 1)):
+            ab[m, j - m + bw] = a[m, j]
+    b = rng.normal(size=n)
+    x = b.copy()
+    assert land_kernel._band_factor(ab, bw)
+    land_kernel._band_solve(ab, bw, x)
+    np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
