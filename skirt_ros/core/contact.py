@@ -15,6 +15,7 @@ x = 7.76 Omega; beyond DELTA_CAP_FRAC * Omega (reached only by h < 0 in a solver
 iterate) P_c is continued linearly so Newton steps stay finite.
 """
 
+from numba import njit
 import numpy as np
 
 ZHU_CHENG_COEFFICIENT_PA = 5.464e13
@@ -27,6 +28,21 @@ def _delta_m(h_m, wave_height_m):
     return np.maximum(wave_height_m - np.asarray(h_m, dtype=float), 0.0)
 
 
+@njit(cache=True)
+def _zhu_cheng(h_m, wave_height_m):
+    """P_c and dP_c/dh of the Zhu-Cheng fit, node by node (the stepper calls it per trial)."""
+    p = np.zeros(h_m.shape)
+    dp_dh = np.zeros(h_m.shape)
+    flat_h, flat_p, flat_d = h_m.ravel(), p.ravel(), dp_dh.ravel()
+    for m in range(flat_h.size):
+        delta = wave_height_m - flat_h[m]
+        if delta > 0.0:
+            flat_p[m] = ZHU_CHENG_COEFFICIENT_PA * delta ** ZHU_CHENG_EXPONENT
+            flat_d[m] = -ZHU_CHENG_COEFFICIENT_PA * ZHU_CHENG_EXPONENT * \
+                delta ** (ZHU_CHENG_EXPONENT - 1.0)
+    return p, dp_dh
+
+
 class ZhuChengContact:
     """Zhu and Cheng's fit for an aluminium skirt: P_c = 5.464e13 delta^1.0552 [Pa, m]."""
 
@@ -37,16 +53,13 @@ class ZhuChengContact:
 
     def pressure_pa(self, h_m):
         """Contact pressure [Pa] at film thickness h [m]."""
-        delta = _delta_m(h_m, self.wave_height_m)
-        return ZHU_CHENG_COEFFICIENT_PA * delta ** ZHU_CHENG_EXPONENT
+        return self.pressure_and_derivative(h_m)[0]
 
     def pressure_and_derivative(self, h_m):
         """Return (P_c [Pa], dP_c/dh [Pa/m]); the derivative is 0 where h >= Omega."""
-        delta = _delta_m(h_m, self.wave_height_m)
-        p = ZHU_CHENG_COEFFICIENT_PA * delta ** ZHU_CHENG_EXPONENT
-        dp_ddelta = ZHU_CHENG_COEFFICIENT_PA * ZHU_CHENG_EXPONENT * \
-            delta ** (ZHU_CHENG_EXPONENT - 1.0)
-        return p, np.where(delta > 0.0, -dp_ddelta, 0.0)
+        h = np.asarray(h_m, dtype=float)
+        p, dp_dh = _zhu_cheng(np.ascontiguousarray(h).reshape(-1), self.wave_height_m)
+        return p.reshape(h.shape), dp_dh.reshape(h.shape)
 
 
 def correlation_delta_m(x_m, wave_height_m):

@@ -30,39 +30,70 @@ MAX_SET_ITERATIONS = 200
 FACTORIZATIONS = [0]
 
 
-@njit(cache=True)
-def _band_factor(ab, bw):
+def band_width_token(bw):
+    """
+    Return the tuple whose length is the bandwidth, passed to the band routines.
+
+    numba compiles one version per tuple length, so the bandwidth is a
+    compile-time constant there and the inner loops unroll (about 2x faster).
+    """
+    return (0,) * int(bw)
+
+
+@njit(cache=True, fastmath=True)
+def _band_factor(ab, width):
     """LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw]."""
+    bw = len(width)
     n = ab.shape[0]
+    w = 2 * bw + 1
+    flat = ab.reshape(n * w)
     for k in range(n):
-        piv = ab[k, bw]
+        piv = flat[k * w + bw]
         if piv == 0.0 or not np.isfinite(piv):
             return False
         inv = 1.0 / piv
-        for i in range(k + 1, min(n, k + bw + 1)):
-            col = k - i + bw
-            l_ik = ab[i, col] * inv
-            ab[i, col] = l_ik
-            if l_ik != 0.0:
-                for j in range(k + 1, min(n, k + bw + 1)):
-                    ab[i, j - i + bw] -= l_ik * ab[k, j - k + bw]
+        top = k * w + bw + 1
+        lim = bw if k < n - bw else n - 1 - k
+        for d in range(1, lim + 1):
+            row = (k + d) * w + bw - d
+            l_ik = flat[row] * inv
+            flat[row] = l_ik
+            if lim == bw:   # the full band: a loop of constant length
+                for t in range(bw):
+                    flat[row + 1 + t] -= l_ik * flat[top + t]
+            else:
+                for t in range(lim):
+                    flat[row + 1 + t] -= l_ik * flat[top + t]
     return True
 
 
-@njit(cache=True)
-def _band_solve(ab, bw, b):
+@njit(cache=True, fastmath=True)
+def _band_solve(ab, width, b):
     """Solve L U x = b in place with the factors of _band_factor."""
+    bw = len(width)
     n = ab.shape[0]
+    w = 2 * bw + 1
+    flat = ab.reshape(n * w)
     for i in range(n):
-        acc = b[i]
-        for j in range(max(0, i - bw), i):
-            acc -= ab[i, j - i + bw] * b[j]
-        b[i] = acc
+        acc = 0.0
+        base = i * w
+        if i >= bw:     # a full row of L: a loop of constant length
+            for t in range(bw):
+                acc += flat[base + t] * b[i - bw + t]
+        else:
+            for j in range(i):
+                acc += flat[base + bw - i + j] * b[j]
+        b[i] -= acc
     for i in range(n - 1, -1, -1):
-        acc = b[i]
-        for j in range(i + 1, min(n, i + bw + 1)):
-            acc -= ab[i, j - i + bw] * b[j]
-        b[i] = acc / ab[i, bw]
+        acc = 0.0
+        base = i * w + bw + 1
+        if i < n - bw:
+            for t in range(bw):
+                acc += flat[base + t] * b[i + 1 + t]
+        else:
+            for t in range(n - 1 - i):
+                acc += flat[base + t] * b[i + 1 + t]
+        b[i] = (b[i] - acc) / flat[i * w + bw]
 
 
 @njit(cache=True)
@@ -136,12 +167,12 @@ def _update_set(free, cav, p, theta, seen, n_seen):
 
 @njit(cache=True)
 def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z,
-                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav):
+                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav, width):
     """One land: active-set solve at film h, then the solution per unit of each film g_j."""
     n_s, n_c = h.shape
     n_x = g.shape[0]
     n = n_s * n_c
-    bw = n_c
+    bw = len(width)
     hh = np.empty((n_s, n_c))
     for i in range(n_s):
         for j in range(n_c):
@@ -215,9 +246,9 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
                 active[i, j] = free[i, j] and not solved[i, j]
         _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, active,
                   solved, w_s, w_c)
-        if not _band_factor(ab, bw):
+        if not _band_factor(ab, width):
             return SINGULAR, p_scale, n_factor
-        _band_solve(ab, bw, rhs)
+        _band_solve(ab, width, rhs)
         z0 = rhs.reshape((n_s, n_c))
         _fields(z0, active, solved, p_scale, p, theta)
         count, n_seen = _update_set(free, cav, p, theta, seen, n_seen)
@@ -243,7 +274,7 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
                 if not free[i, j]:
                     b[i, j] = 0.0
         flat = b.reshape(n)
-        _band_solve(ab, bw, flat)
+        _band_solve(ab, width, flat)
         for i in range(n_s):
             for j in range(n_c):
                 z_out[k + 1, i, j] = b[i, j]
@@ -319,6 +350,36 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, ac
             rhs[m] = b
 
 
+@njit(cache=True)
+def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess, guess_z,
+                 guess_scale, guess_cav, dx, width):
+    """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h."""
+    n_lands, n_s, n_c = cav.shape
+    n_x = g.shape[0]
+    p = np.empty(h.shape)
+    theta = np.empty(h.shape)
+    dp = np.empty((n_x,) + h.shape)
+    z = np.empty((n_lands, n_x + 1, n_s, n_c))
+    scales = np.empty(n_lands)
+    solved = np.empty(cav.shape, dtype=np.bool_)
+    p_l, th_l, dp_l = np.empty((n_s, n_c)), np.empty((n_s, n_c)), np.empty((n_x, n_s, n_c))
+    n_factor = 0
+    for k in range(n_lands):
+        lo, hi = k * n_c, (k + 1) * n_c
+        status, scales[k], n_k = _solve_land(
+            np.ascontiguousarray(h[:, lo:hi]), np.ascontiguousarray(g[:, :, lo:hi]),
+            np.ascontiguousarray(r_hist[:, lo:hi]), mu, u, s, a0, ds, dc, dirichlet_c[k, 0],
+            dirichlet_c[k, 1], cav[k], use_guess, guess_z[k], guess_scale[k], guess_cav[k], dx,
+            p_l, th_l, dp_l, z[k], solved[k], width)
+        n_factor += n_k
+        if status != OK:
+            return status, p, theta, dp, z, scales, solved, n_factor
+        p[:, lo:hi] = p_l
+        theta[:, lo:hi] = th_l
+        dp[:, :, lo:hi] = dp_l
+    return OK, p, theta, dp, z, scales, solved, n_factor
+
+
 def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx):
     """
     Solve every land of the skirt at film h (n_s, n_lands * n_c); see _solve_land.
@@ -328,27 +389,23 @@ def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx)
     Returns (status, p, theta, dp, (z, p_scale, solved sets)).
     """
     n_lands, n_s, n_c = cav.shape
-    n_x = g.shape[0]
-    p = np.empty(h.shape)
-    theta = np.empty(h.shape)
-    dp = np.empty((n_x,) + h.shape)
-    z = np.empty((n_lands, n_x + 1, n_s, n_c))
-    scales = np.empty(n_lands)
-    solved = np.empty(cav.shape, dtype=bool)
-    for k in range(n_lands):
-        sl = slice(k * n_c, (k + 1) * n_c)
-        p_l, th_l, dp_l = np.empty((n_s, n_c)), np.empty((n_s, n_c)), np.empty((n_x, n_s, n_c))
+    if guess is None:
+        n_x = g.shape[0]
+        guess, dx, use = _NO_GUESS.get((n_lands, n_x, n_s, n_c)), np.zeros(n_x), False
         if guess is None:
-            g_z, g_scale, g_cav, use, dx = z[k], 1.0, solved[k], False, np.zeros(n_x)
-        else:
-            g_z, g_scale, g_cav, use = guess[0][k], guess[1][k], guess[2][k], True
-        status, scales[k], n_factor = _solve_land(
-            np.ascontiguousarray(h[:, sl]), np.ascontiguousarray(g[:, :, sl]),
-            np.ascontiguousarray(r_hist[:, sl]), mu, u, s, a0, ds, dc,
-            dirichlet_c[k][0], dirichlet_c[k][1], cav[k], use, g_z, g_scale, g_cav, dx,
-            p_l, th_l, dp_l, z[k], solved[k])
-        FACTORIZATIONS[0] += n_factor
-        if status != OK:
-            return status, None, None, None, None
-        p[:, sl], theta[:, sl], dp[:, :, sl] = p_l, th_l, dp_l
+            guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
+            _NO_GUESS[(n_lands, n_x, n_s, n_c)] = guess
+    else:
+        use = True
+    status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
+        h, g, r_hist, float(mu), float(u), float(s), float(a0), float(ds), float(dc),
+        dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float),
+        band_width_token(n_c))
+    FACTORIZATIONS[0] += n_factor
+    if status != OK:
+        return status, None, None, None, None
     return OK, p, theta, dp, (z, scales, solved)
+
+
+# Placeholder guesses by shape, so a call without a guess passes arrays of the right type.
+_NO_GUESS = {}

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from skirt_ros.core import dynamics, friction
+from skirt_ros.core import dynamics, friction, step_kernels
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
@@ -331,7 +331,7 @@ class Simulation:
 
     def _held(self, ctx, x):
         """Fields of a step the lands could not take: the film at rest, no film pressure."""
-        h = ctx['h_base'] + np.tensordot(x, ctx['g'], axes=1)
+        h = step_kernels.film_m(ctx['h_base'], x, ctx['g'])
         p = np.zeros(self.grid.shape)
         return {'h': h, 'p': p, 'theta': np.ones(self.grid.shape),
                 'p_c': self.contact.pressure_pa(h), 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
@@ -352,7 +352,7 @@ class Simulation:
             # Keep the prediction when its sets hold and the balance improved (contact is
             # non-linear, so the linear step can overshoot where the skirt touches).
             if predicted is not None and self._norm(
-                    self._residual(x + delta, predicted['p'] + predicted['p_c'], ctx)) \
+                    self._residual(x + delta, predicted['loads'], ctx)) \
                     <= 0.5 * self._norm(state['residual']):
                 return x + delta, predicted, it, True
             trial = self._state_at(x + delta, ctx)
@@ -367,7 +367,7 @@ class Simulation:
         for it in range(1, self.config.solver.max_iterations + 1):
             # Friction is lagged by one iteration: refresh it and the residual it enters.
             ctx['friction'] = state['friction']
-            state['residual'] = self._residual(x, state['p'] + state['p_c'], ctx)
+            state['residual'] = self._residual(x, state['loads'], ctx)
             delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
                                   ctx)
             # Settled: the next step would move the eccentricities (and the deformation)
@@ -392,7 +392,7 @@ class Simulation:
     def _predicted(self, state, x, ctx):
         """Fields at the unknowns x by superposition from state; None if a node would switch."""
         d_x = x - state['x']
-        h = ctx['h_base'] + np.tensordot(x, ctx['g'], axes=1)
+        h = step_kernels.film_m(ctx['h_base'], x, ctx['g'])
         shape = self.grid.shape
         p, theta = np.zeros(shape), np.ones(shape)
         tol = 10.0 * self.config.solver.pressure_tolerance
@@ -413,26 +413,32 @@ class Simulation:
         p_c = self.contact.pressure_pa(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'], ctx['u_piston'],
                                ctx['conrod'])
-        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear}
+        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
+                'loads': self._loads(p, p_c, ctx)}
 
-    def _residual(self, x, total_pressure_pa, ctx):
+    def _loads(self, p, p_c, ctx):
+        """Pressure loads of a trial: (force [N], moment [N m]), and the modal forces [N]."""
+        force, moment = step_kernels.pressure_loads(p, p_c, self.w_force, self.w_moment)
+        modal = None
+        if ctx['modes'] is not None:
+            modal = np.tensordot(ctx['modes'][0], (p + p_c) * self.grid.node_area_m2, axes=2)
+        return force, moment, modal
+
+    def _residual(self, x, loads, ctx):
         """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
         f_f, f_f_tan, m_f = ctx['friction'][:3]
         ext = ctx['ext']
-        load = np.array([ext.force_n + f_f_tan + np.sum(self.w_force * total_pressure_pa),
-                         ext.moment_nm + m_f + np.sum(self.w_moment * total_pressure_pa)])
+        force, moment, modal = loads
         res = ctx['mass_term'] @ x - ctx['inertia']
-        res[:2] -= load
-        if ctx['modes'] is not None:
-            vectors, compliance = ctx['modes']
-            force = total_pressure_pa * self.grid.node_area_m2
-            res[2:] = x[2:] / compliance - np.tensordot(vectors, force, axes=2)
+        res[0] -= ext.force_n + f_f_tan + force
+        res[1] -= ext.moment_nm + m_f + moment
+        if modal is not None:
+            res[2:] = x[2:] / ctx['modes'][1] - modal
         return res
 
     def _limited(self, delta, state, ctx):
         """Scale a step so no film node closes by more than half its gap (trust region)."""
-        dh = np.abs(np.tensordot(delta, ctx['g'], axes=1))
-        ratio = float(np.max(dh / state['h']))
+        ratio = step_kernels.film_change_ratio(delta, ctx['g'], state['h'])
         return delta if ratio <= 0.5 else delta * (0.5 / ratio)
 
     def _norm(self, residual):
@@ -461,7 +467,7 @@ class Simulation:
         cannot be solved (a singular matrix).
         """
         g = ctx['g']
-        h = ctx['h_base'] + np.tensordot(x, g, axes=1)
+        h = step_kernels.film_m(ctx['h_base'], x, g)
         linear, d_x = None, None
         if guess is not None and 'linear' in guess:
             linear, d_x = guess['linear'], x - guess['x']
@@ -475,33 +481,28 @@ class Simulation:
         p_c, dpc_dh = self.contact.pressure_and_derivative(h)
         shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
                                ctx['u_piston'], ctx['conrod'])
-        residual = self._residual(x, p + p_c, ctx)
-        d_total = dp + dpc_dh[None] * g
+        loads = self._loads(p, p_c, ctx)
+        residual = self._residual(x, loads, ctx)
         jacobian = ctx['mass_term'].copy()
-        jacobian[0] -= np.tensordot(d_total, self.w_force, axes=2)
-        jacobian[1] -= np.tensordot(d_total, self.w_moment, axes=2)
+        jacobian[:2] -= step_kernels.load_derivatives(dp, dpc_dh, g, self.w_force,
+                                                      self.w_moment)
         if ctx['modes'] is not None:
             vectors, compliance = ctx['modes']
-            d_force = d_total * self.grid.node_area_m2
+            d_force = (dp + dpc_dh[None] * g) * self.grid.node_area_m2
             jacobian[2:] = -np.tensordot(vectors, d_force, axes=([1, 2], [1, 2]))
             jacobian[2:, 2:] += np.diag(1.0 / compliance)
         return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
-                'residual': residual, 'jacobian': jacobian, 'linear': linear}
+                'loads': loads, 'residual': residual, 'jacobian': jacobian, 'linear': linear}
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
         """Axial friction on the piston (+x): film shear and boundary contact, with moments."""
-        g = self.grid
-        dp_dy = np.gradient(p, g.axial_spacing_m, axis=0)
-        # Shear of the film on the skirt, +y: mu u / h - (h / 2) dp/dy; Couette part scaled
-        # by the fill fraction where the gap is only partly filled.
-        tau_h = mu * u_liner / h * theta - 0.5 * h * dp_dy
-        tau_c = -self.boundary_friction_coefficient * math.copysign(1.0, u_piston) * p_c \
-            if u_piston != 0.0 else np.zeros_like(p_c)
-        f_h = float(np.sum(self.wf_force * tau_h))
-        f_c = float(np.sum(self.wf_force * tau_c))
-        tau = tau_h + tau_c
+        # Boundary shear opposes the sliding of the piston: -C_f sign(u_piston) P_c.
+        contact_shear = -self.boundary_friction_coefficient * math.copysign(1.0, u_piston) \
+            if u_piston != 0.0 else 0.0
+        f_h, f_c, m_f = step_kernels.shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear,
+                                                self.wf_force, self.wf_moment,
+                                                self.grid.axial_spacing_m)
         f_f = f_h + f_c
-        m_f = float(np.sum(self.wf_moment * tau))
         return (f_f, f_f * math.tan(conrod), m_f, f_h, f_c)
 
     # ------------------------------------------------------------------------- results

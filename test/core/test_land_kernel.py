@@ -93,6 +93,6 @@ def test_band_lu_without_pivoting_solves_a_column_dominant_system():
             ab[m, j - m + bw] = a[m, j]
     b = rng.normal(size=n)
     x = b.copy()
-    assert land_kernel._band_factor(ab, bw)
-    land_kernel._band_solve(ab, bw, x)
+    assert land_kernel._band_factor(ab, land_kernel.band_width_token(bw))
+    land_kernel._band_solve(ab, land_kernel.band_width_token(bw), x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)

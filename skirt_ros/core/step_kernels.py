@@ -1,0 +1,88 @@
+"""
+Compiled arithmetic of one stepper trial: film, loads, their derivatives, shear sums.
+
+Each is a few sums over the skirt nodes that numpy would spread over many
+small calls; the stepper evaluates them several times per sub-step.
+"""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def film_m(h_base, x, g):
+    """Film h = h_base + sum_j x_j g_j [m]."""
+    h = h_base.copy()
+    for k in range(x.shape[0]):
+        h += x[k] * g[k]
+    return h
+
+
+@njit(cache=True)
+def film_change_ratio(delta, g, h):
+    """Largest |sum_j delta_j g_j| / h over the nodes: the relative film change of a step."""
+    n_s, n_c = h.shape
+    ratio = 0.0
+    for i in range(n_s):
+        for j in range(n_c):
+            dh = 0.0
+            for k in range(delta.shape[0]):
+                dh += delta[k] * g[k, i, j]
+            ratio = max(ratio, abs(dh) / h[i, j])
+    return ratio
+
+
+@njit(cache=True)
+def pressure_loads(p, p_c, w_force, w_moment):
+    """Lateral force [N] and moment [N m] of the normal pressure p + p_c on the skirt."""
+    force, moment = 0.0, 0.0
+    n_s, n_c = p.shape
+    for i in range(n_s):
+        for j in range(n_c):
+            total = p[i, j] + p_c[i, j]
+            force += w_force[i, j] * total
+            moment += w_moment[i, j] * total
+    return force, moment
+
+
+@njit(cache=True)
+def load_derivatives(dp, dpc_dh, g, w_force, w_moment):
+    """d(force, moment)/d x_j of the pressure loads: film part dp_j plus contact dP_c/dh g_j."""
+    n_x = g.shape[0]
+    n_s, n_c = dpc_dh.shape
+    out = np.zeros((2, n_x))
+    for k in range(n_x):
+        for i in range(n_s):
+            for j in range(n_c):
+                d = dp[k, i, j] + dpc_dh[i, j] * g[k, i, j]
+                out[0, k] += w_force[i, j] * d
+                out[1, k] += w_moment[i, j] * d
+    return out
+
+
+@njit(cache=True)
+def shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear_per_pa, wf_force, wf_moment, dy):
+    """
+    Film and contact friction force and their moment from the shear on the skirt.
+
+    Film shear on the skirt, +y: mu u theta / h - (h / 2) dp/dy (the Couette part
+    scaled by the fill fraction); contact shear: contact_shear_per_pa * P_c.
+    dp/dy is numpy.gradient's: central inside, one-sided at the two ends.
+    Returns (film force, contact force, total moment).
+    """
+    n_s, n_c = p.shape
+    f_h, f_c, m_f = 0.0, 0.0, 0.0
+    for i in range(n_s):
+        for j in range(n_c):
+            if i == 0:
+                dp_dy = (p[1, j] - p[0, j]) / dy
+            elif i == n_s - 1:
+                dp_dy = (p[i, j] - p[i - 1, j]) / dy
+            else:
+                dp_dy = (p[i + 1, j] - p[i - 1, j]) / (2.0 * dy)
+            tau_h = mu * u_liner / h[i, j] * theta[i, j] - 0.5 * h[i, j] * dp_dy
+            tau_c = contact_shear_per_pa * p_c[i, j]
+            f_h += wf_force[i, j] * tau_h
+            f_c += wf_force[i, j] * tau_c
+            m_f += wf_moment[i, j] * (tau_h + tau_c)
+    return f_h, f_c, m_f
