@@ -64,13 +64,13 @@ skirt_solver:
       n_axial: 30                   # nodes along the skirt
     solver:
       step_deg: 5.0                 # crank step of the published cadence
-      mode: converged               # converged (iterate to the tolerances) | linearized (experimental)
+      superposition_steps: true     # a small step settled by superposition skips a land solve
       substeps: 1                   # solver sub-steps inside one step (outside the firing window)
       firing_substeps: 5            # sub-steps in the firing window: 1 deg, see docs/SOLVER.md
       firing_window_deg: [340.0, 480.0]   # crank-angle window of the firing sub-steps
       time_error_tolerance: 0.0     # step error estimate / clearance to halve a step (0 = off)
       max_iterations: 30
-      pressure_tolerance: 1.0e-4    # linearized mode only (see the parameter description)
+      pressure_tolerance: 1.0e-4    # superposition steps only (see the parameter description)
       eccentricity_tolerance: 1.0e-4    # |de| per Newton step, relative to the clearance
       periodic_tolerance: 1.0e-3    # cycle-to-cycle change of e, relative to c
       max_cycles: 12

@@ -145,9 +145,11 @@ PARAMETERS = (
     # solver
     _p('solver.step_deg', 5.0, float, 0.0, 30.0, 'deg',
        'crank step of the published cadence; must divide 720'),
-    Parameter('solver.mode', 'converged', str, choices=('linearized', 'converged'),
-              description='linearized: one Newton step on the eccentricity rates per step '
-              '(sets kept feasible); converged: iterate to the tolerances'),
+    Parameter('solver.superposition_steps', True, bool,
+              description='take a small Newton step from the superposed fields, without '
+              'solving the lands again, when they keep the cavitated sets and already settle '
+              'the balance to eccentricity_tolerance (false: every accepted step is an exact '
+              'land solve)'),
     _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
     _p('solver.firing_substeps', 5, int, 1, 100, '',
@@ -162,9 +164,9 @@ PARAMETERS = (
     _p('solver.max_iterations', 30, int, 1, 10000, '', 'coupled iterations per step',
        low_inclusive=True),
     _p('solver.pressure_tolerance', 1.0e-4, float, 0.0, 1.0, '',
-       'linearized mode: a predicted complementarity violation below 10x this (relative to '
-       'the peak pressure) is projected instead of re-solved; in converged mode the '
-       'pressure is exact for the film of each iteration', high_inclusive=False),
+       'superposition steps: a superposed complementarity violation below 10x this '
+       '(relative to the peak pressure) is projected instead of re-solved; exact land '
+       'solves meet complementarity exactly', high_inclusive=False),
     _p('solver.eccentricity_tolerance', 1.0e-4, float, 0.0, 1.0, '',
        'convergence: a Newton step that moves e_t, e_b (and the deformation) by less than '
        'this times the radial clearance ends the iteration', high_inclusive=False),
@@ -400,7 +402,7 @@ class SolverConfig:
     """Stepper cadence and convergence (solver.*)."""
 
     step_deg: float
-    mode: str
+    superposition_steps: bool
     substeps: int
     firing_substeps: int
     firing_window_deg: tuple

@@ -22,10 +22,12 @@ ZHU_CHENG_COEFFICIENT_PA = 5.464e13
 ZHU_CHENG_EXPONENT = 1.0552
 _A, _B = 1.0556, 0.635
 DELTA_CAP_FRAC = 4.0
+# Model codes of contact_pressure (compiled callers cannot take the model objects).
+ZHU_CHENG_KIND = 0
+GENERAL_KIND = 1
 
 
-def _delta_m(h_m, wave_height_m):
-    return np.maximum(wave_height_m - np.asarray(h_m, dtype=float), 0.0)
+_NO_TABLE = np.zeros(2)
 
 
 @njit(cache=True)
@@ -33,12 +35,11 @@ def _zhu_cheng(h_m, wave_height_m):
     """P_c and dP_c/dh of the Zhu-Cheng fit, node by node (the stepper calls it per trial)."""
     p = np.zeros(h_m.shape)
     dp_dh = np.zeros(h_m.shape)
-    flat_h, flat_p, flat_d = h_m.ravel(), p.ravel(), dp_dh.ravel()
-    for m in range(flat_h.size):
-        delta = wave_height_m - flat_h[m]
+    for m in range(h_m.size):
+        delta = wave_height_m - h_m[m]
         if delta > 0.0:
-            flat_p[m] = ZHU_CHENG_COEFFICIENT_PA * delta ** ZHU_CHENG_EXPONENT
-            flat_d[m] = -ZHU_CHENG_COEFFICIENT_PA * ZHU_CHENG_EXPONENT * \
+            p[m] = ZHU_CHENG_COEFFICIENT_PA * delta ** ZHU_CHENG_EXPONENT
+            dp_dh[m] = -ZHU_CHENG_COEFFICIENT_PA * ZHU_CHENG_EXPONENT * \
                 delta ** (ZHU_CHENG_EXPONENT - 1.0)
     return p, dp_dh
 
@@ -55,11 +56,13 @@ class ZhuChengContact:
         """Contact pressure [Pa] at film thickness h [m]."""
         return self.pressure_and_derivative(h_m)[0]
 
+    def kernel_args(self):
+        """(kind, params, ln_x, ln_delta) of contact_pressure for this model."""
+        return ZHU_CHENG_KIND, np.array([self.wave_height_m]), _NO_TABLE, _NO_TABLE
+
     def pressure_and_derivative(self, h_m):
         """Return (P_c [Pa], dP_c/dh [Pa/m]); the derivative is 0 where h >= Omega."""
-        h = np.asarray(h_m, dtype=float)
-        p, dp_dh = _zhu_cheng(np.ascontiguousarray(h).reshape(-1), self.wave_height_m)
-        return p.reshape(h.shape), dp_dh.reshape(h.shape)
+        return contact_pressure(np.ascontiguousarray(h_m, dtype=float), *self.kernel_args())
 
 
 def correlation_delta_m(x_m, wave_height_m):
@@ -72,6 +75,69 @@ def correlation_delta_m(x_m, wave_height_m):
 
 def _ddelta_dx(x_m, wave_height_m):
     return _A - _B - _B * np.log(x_m / (4.0 * wave_height_m))
+
+
+@njit(cache=True)
+def _solve_x(d, wave_height_m, ln_x, ln_delta):
+    """
+    Return x [m] with delta(x) = d on the monotone branch (0 for d <= 0).
+
+    log-log interpolation of the table (extrapolated linearly below it), then
+    Newton: from within ~1e-4 of the root, four steps reach round-off.
+    """
+    if not d > 0.0:
+        return 0.0
+    ln_d = np.log(d)
+    if ln_d < ln_delta[0]:
+        slope0 = (ln_x[1] - ln_x[0]) / (ln_delta[1] - ln_delta[0])
+        guess = ln_x[0] + slope0 * (ln_d - ln_delta[0])
+    else:
+        guess = np.interp(ln_d, ln_delta, ln_x)
+    xi = np.exp(guess)
+    x_hi = np.exp(ln_x[-1])
+    for _ in range(4):
+        ln_ratio = np.log(xi / (4.0 * wave_height_m))
+        step = (xi * (_A - _B * ln_ratio) - d) / (_A - _B - _B * ln_ratio)
+        xi = min(max(xi - step, 0.5 * xi), x_hi)
+    return xi
+
+
+@njit(cache=True)
+def _general(h_m, wave_height_m, stiffness_pa_m, ln_x, ln_delta, delta_cap, x_cap,
+             slope_cap):
+    """P_c and dP_c/dh of the general correlation, node by node; linear past delta_cap."""
+    p = np.zeros(h_m.shape)
+    dp_dh = np.zeros(h_m.shape)
+    for m in range(h_m.size):
+        delta = max(wave_height_m - h_m[m], 0.0)
+        if delta > delta_cap:
+            x = x_cap + slope_cap * (delta - delta_cap)
+            dx_ddelta = slope_cap
+        else:
+            x = _solve_x(delta, wave_height_m, ln_x, ln_delta)
+            dx_ddelta = 0.0
+            if x > 0.0:
+                dx_ddelta = 1.0 / (_A - _B - _B * np.log(x / (4.0 * wave_height_m)))
+        p[m] = stiffness_pa_m * x
+        dp_dh[m] = -stiffness_pa_m * dx_ddelta
+    return p, dp_dh
+
+
+@njit(cache=True)
+def contact_pressure(h_m, kind, params, ln_x, ln_delta):
+    """
+    P_c and dP_c/dh of either model from its kernel_args(), for compiled callers.
+
+    kind 0 is Zhu-Cheng (params: wave height); kind 1 the general correlation
+    (params: wave height, E'/L_w, delta cap, x at the cap, dx/ddelta there).
+    """
+    flat = h_m.ravel()
+    if kind == ZHU_CHENG_KIND:
+        p, dp_dh = _zhu_cheng(flat, params[0])
+    else:
+        p, dp_dh = _general(flat, params[0], params[1], ln_x, ln_delta, params[2], params[3],
+                            params[4])
+    return p.reshape(h_m.shape), dp_dh.reshape(h_m.shape)
 
 
 class GeneralWavinessContact:
@@ -87,9 +153,9 @@ class GeneralWavinessContact:
         self.stiffness_pa_m = float(composite_modulus_pa) / float(wave_length_m)  # E'/L_w
         # Table of the monotone branch x in (0, x_cap], for the Newton start in log-log.
         x_peak = 4.0 * self.wave_height_m * np.exp((_A - _B) / _B)
-        self._x_table = np.geomspace(1e-16 * self.wave_height_m, x_peak, 400)
-        self._ln_x = np.log(self._x_table)
-        self._ln_delta = np.log(correlation_delta_m(self._x_table, self.wave_height_m))
+        x_table = np.geomspace(1e-16 * self.wave_height_m, x_peak, 400)
+        self._ln_x = np.log(x_table)
+        self._ln_delta = np.log(correlation_delta_m(x_table, self.wave_height_m))
         self._delta_cap = DELTA_CAP_FRAC * self.wave_height_m
         self._x_cap = float(self.solve_x_m(self._delta_cap))
         self._slope_cap = 1.0 / float(_ddelta_dx(self._x_cap, self.wave_height_m))
@@ -97,37 +163,18 @@ class GeneralWavinessContact:
     def solve_x_m(self, delta_m):
         """Return x [m] with delta(x) = delta, 0 <= delta <= the branch maximum (vectorised)."""
         delta = np.asarray(delta_m, dtype=float)
-        x = np.zeros_like(delta)
-        positive = delta > 0.0
-        if not np.any(positive):
-            return x
-        d = delta[positive]
-        # log-log interpolation (extrapolated linearly below the table) then Newton:
-        # from within ~1e-4 of the root, three steps reach round-off.
-        slope0 = (self._ln_x[1] - self._ln_x[0]) / (self._ln_delta[1] - self._ln_delta[0])
-        ln_d = np.log(d)
-        guess = np.where(ln_d < self._ln_delta[0],
-                         self._ln_x[0] + slope0 * (ln_d - self._ln_delta[0]),
-                         np.interp(ln_d, self._ln_delta, self._ln_x))
-        xi = np.exp(guess)
-        x_hi = self._x_table[-1]
-        for _ in range(4):
-            step = (correlation_delta_m(xi, self.wave_height_m) - d) / \
-                _ddelta_dx(xi, self.wave_height_m)
-            xi = np.clip(xi - step, 0.5 * xi, x_hi)
-        x[positive] = xi
-        return x
+        x = [_solve_x(d, self.wave_height_m, self._ln_x, self._ln_delta) for d in delta.ravel()]
+        return np.array(x).reshape(delta.shape)
+
+    def kernel_args(self):
+        """(kind, params, ln_x, ln_delta) of contact_pressure for this model."""
+        params = np.array([self.wave_height_m, self.stiffness_pa_m, self._delta_cap,
+                           self._x_cap, self._slope_cap])
+        return GENERAL_KIND, params, self._ln_x, self._ln_delta
 
     def pressure_and_derivative(self, h_m):
         """Return (P_c [Pa], dP_c/dh [Pa/m]); the derivative is 0 where h >= Omega."""
-        delta = _delta_m(h_m, self.wave_height_m)
-        capped = delta > self._delta_cap
-        x = self.solve_x_m(np.minimum(delta, self._delta_cap))
-        x_safe = np.where(x > 0.0, x, self.wave_height_m)
-        dx_ddelta = np.where(x > 0.0, 1.0 / _ddelta_dx(x_safe, self.wave_height_m), 0.0)
-        x = np.where(capped, self._x_cap + self._slope_cap * (delta - self._delta_cap), x)
-        dx_ddelta = np.where(capped, self._slope_cap, dx_ddelta)
-        return self.stiffness_pa_m * x, -self.stiffness_pa_m * dx_ddelta
+        return contact_pressure(np.ascontiguousarray(h_m, dtype=float), *self.kernel_args())
 
     def pressure_pa(self, h_m):
         """Contact pressure [Pa] at film thickness h [m]."""

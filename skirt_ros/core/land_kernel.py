@@ -14,8 +14,8 @@ a fill column (diagonal = storage + outflow, one negative off-diagonal), so
 it is column diagonally dominant and elimination without pivoting is stable.
 """
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from skirt_ros.core.reynolds import H_FLOOR_M
 
@@ -30,19 +30,64 @@ MAX_SET_ITERATIONS = 200
 FACTORIZATIONS = [0]
 
 
-def band_width_token(bw):
-    """
-    Return the tuple whose length is the bandwidth, passed to the band routines.
+# Bandwidths with a compiled version of their own (inner loops of constant length, about
+# 2x faster); others run the generic loops. A land of n_c nodes has bandwidth n_c - 1.
+_W4, _W5, _W6, _W7 = (0,) * 4, (0,) * 5, (0,) * 6, (0,) * 7
+_W9, _W11, _W15, _W19 = (0,) * 9, (0,) * 11, (0,) * 15, (0,) * 19
 
-    numba compiles one version per tuple length, so the bandwidth is a
-    compile-time constant there and the inner loops unroll (about 2x faster).
-    """
-    return (0,) * int(bw)
+
+@njit(cache=True)
+def _factor(ab, bw):
+    """_band_factor with the bandwidth as a compile-time constant where one is compiled."""
+    if bw == 7:
+        return _band_factor(ab, _W7)
+    if bw == 9:
+        return _band_factor(ab, _W9)
+    if bw == 15:
+        return _band_factor(ab, _W15)
+    if bw == 19:
+        return _band_factor(ab, _W19)
+    if bw == 4:
+        return _band_factor(ab, _W4)
+    if bw == 5:
+        return _band_factor(ab, _W5)
+    if bw == 6:
+        return _band_factor(ab, _W6)
+    if bw == 11:
+        return _band_factor(ab, _W11)
+    return _band_factor(ab, np.zeros(bw))
+
+
+@njit(cache=True)
+def _solve(ab, bw, b):
+    """_band_solve with the bandwidth as a compile-time constant where one is compiled."""
+    if bw == 7:
+        _band_solve(ab, _W7, b)
+    elif bw == 9:
+        _band_solve(ab, _W9, b)
+    elif bw == 15:
+        _band_solve(ab, _W15, b)
+    elif bw == 19:
+        _band_solve(ab, _W19, b)
+    elif bw == 4:
+        _band_solve(ab, _W4, b)
+    elif bw == 5:
+        _band_solve(ab, _W5, b)
+    elif bw == 6:
+        _band_solve(ab, _W6, b)
+    elif bw == 11:
+        _band_solve(ab, _W11, b)
+    else:
+        _band_solve(ab, np.zeros(bw), b)
 
 
 @njit(cache=True, fastmath=True)
 def _band_factor(ab, width):
-    """LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw]."""
+    """
+    LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw].
+
+    bw = len(width): a tuple makes it a compile-time constant, an array does not.
+    """
     bw = len(width)
     n = ab.shape[0]
     w = 2 * bw + 1
@@ -167,12 +212,15 @@ def _update_set(free, cav, p, theta, seen, n_seen):
 
 @njit(cache=True)
 def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z,
-                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav, width):
-    """One land: active-set solve at film h, then the solution per unit of each film g_j."""
+                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav):
+    """
+    One land: active-set solve at film h, then the solution per unit of each film g_j.
+
+    Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
+    enter the right-hand side), numbered c fastest: a band of width n_free_c.
+    """
     n_s, n_c = h.shape
     n_x = g.shape[0]
-    n = n_s * n_c
-    bw = len(width)
     hh = np.empty((n_s, n_c))
     for i in range(n_s):
         for j in range(n_c):
@@ -184,14 +232,10 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
         w_c[0] = w_c[-1] = 0.5 * dc
     else:
         w_c[0] = 1.0
-    free = np.ones((n_s, n_c), dtype=np.bool_)
-    free[0, :] = False
-    free[-1, :] = False
-    if n_c > 1:
-        if dir_lo:
-            free[:, 0] = False
-        if dir_hi:
-            free[:, -1] = False
+    j0 = 1 if (dir_lo and n_c > 1) else 0
+    j1 = n_c - 1 if (dir_hi and n_c > 1) else n_c
+    free = np.zeros((n_s, n_c), dtype=np.bool_)
+    free[1:n_s - 1, j0:j1] = True
     # Conductances, Couette fluxes of full faces and storage (reynolds.Problem).
     g_s = np.empty((n_s - 1, n_c))
     couette = np.empty((n_s - 1, n_c))
@@ -201,20 +245,21 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
     for i in range(n_s - 1):
         for j in range(n_c):
             hf = 0.5 * (hh[i, j] + hh[i + 1, j])
-            g_s[i, j] = hf ** 3 / (12.0 * mu) * w_c[j] / ds
+            g_s[i, j] = hf * hf * hf / (12.0 * mu) * w_c[j] / ds
             couette[i, j] = 0.5 * u * w_c[j] * hf
             sum_g += g_s[i, j]
             sum_cf += abs(couette[i, j])
     for i in range(n_s):
         for j in range(n_c - 1):
-            g_c[i, j] = 0.5 * (hh[i, j] ** 3 + hh[i, j + 1] ** 3) / (12.0 * mu) * w_s[i] / dc
+            cubes = hh[i, j] * hh[i, j] * hh[i, j] + hh[i, j + 1] * hh[i, j + 1] * hh[i, j + 1]
+            g_c[i, j] = 0.5 * cubes / (12.0 * mu) * w_s[i] / dc
         for j in range(n_c):
             store[i, j] = s * a0 * w_s[i] * w_c[j] * hh[i, j]
             sum_store += store[i, j]
-    flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / n
+    flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / (n_s * n_c)
     p_scale = flux_scale / (sum_g / ((n_s - 1) * n_c)) if flux_scale > 0 else 1.0
     # Set guess: the guess's fields moved by dx, if the guess was solved on this set.
-    seen = np.zeros((MAX_SET_ITERATIONS + 2, n_s, n_c), dtype=np.bool_)
+    seen = np.empty((MAX_SET_ITERATIONS + 2, n_s, n_c), dtype=np.bool_)   # first n_seen used
     n_seen = np.zeros(1, dtype=np.int64)
     for i in range(n_s):
         for j in range(n_c):
@@ -233,8 +278,11 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
             if np.all(np.isfinite(p)) and np.all(np.isfinite(theta)):
                 _update_set(free, cav, p, theta, seen, n_seen)
                 n_seen[0] = 0
-    ab = np.zeros((n, 2 * bw + 1))
+    nf_c = j1 - j0
+    n = (n_s - 2) * nf_c
+    ab = np.zeros((n, 2 * nf_c + 1))
     rhs = np.empty(n)
+    z0 = np.zeros((n_s, n_c))
     active = np.empty((n_s, n_c), dtype=np.bool_)
     solved = np.empty((n_s, n_c), dtype=np.bool_)
     n_factor = 0
@@ -244,12 +292,12 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
         for i in range(n_s):
             for j in range(n_c):
                 active[i, j] = free[i, j] and not solved[i, j]
-        _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, active,
-                  solved, w_s, w_c)
-        if not _band_factor(ab, width):
+        _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, active, solved,
+                  w_s, w_c, j0, j1)
+        if not _factor(ab, nf_c):
             return SINGULAR, p_scale, n_factor
-        _band_solve(ab, width, rhs)
-        z0 = rhs.reshape((n_s, n_c))
+        _solve(ab, nf_c, rhs)
+        _scatter(rhs, z0, j0, j1)
         _fields(z0, active, solved, p_scale, p, theta)
         count, n_seen = _update_set(free, cav, p, theta, seen, n_seen)
         if count == 0:
@@ -257,8 +305,9 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
     z_out[0] = z0
     solved_cav[:, :] = solved
     # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition).
+    b = np.empty((n_s, n_c))
     for k in range(n_x):
-        b = np.zeros((n_s, n_c))
+        b[:, :] = 0.0
         if u != 0.0:
             for i in range(n_s - 1):
                 for j in range(n_c):
@@ -267,51 +316,60 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
                     flux = 0.5 * u * w_c[j] * 0.5 * (g[k, i, j] + g[k, i + 1, j]) * full
                     b[i, j] -= flux
                     b[i + 1, j] += flux
+        if s != 0.0:
+            for i in range(n_s):
+                for j in range(n_c):
+                    if active[i, j]:
+                        b[i, j] -= s * a0 * w_s[i] * w_c[j] * g[k, i, j]
+        for i in range(1, n_s - 1):
+            for j in range(j0, j1):
+                rhs[(i - 1) * nf_c + j - j0] = b[i, j]
+        _solve(ab, nf_c, rhs)
+        _scatter(rhs, z_out[k + 1], j0, j1)
         for i in range(n_s):
             for j in range(n_c):
-                if s != 0.0 and active[i, j]:
-                    b[i, j] -= s * a0 * w_s[i] * w_c[j] * g[k, i, j]
-                if not free[i, j]:
-                    b[i, j] = 0.0
-        flat = b.reshape(n)
-        _band_solve(ab, width, flat)
-        for i in range(n_s):
-            for j in range(n_c):
-                z_out[k + 1, i, j] = b[i, j]
-                dp[k, i, j] = b[i, j] * p_scale if active[i, j] else 0.0
+                dp[k, i, j] = z_out[k + 1, i, j] * p_scale if active[i, j] else 0.0
     return OK, p_scale, n_factor
 
 
 @njit(cache=True)
-def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, active, cav,
-              w_s, w_c):
-    """Band matrix and right-hand side of one set (reynolds.SetSystem), p scaled by p_scale."""
-    n_s, n_c = free.shape
-    bw = n_c
+def _scatter(x, z, j0, j1):
+    """Spread the free-node unknowns x onto the land's node array z (0 at imposed nodes)."""
+    n_s = z.shape[0]
+    nf_c = j1 - j0
+    z[:, :] = 0.0
+    for i in range(1, n_s - 1):
+        for j in range(j0, j1):
+            z[i, j] = x[(i - 1) * nf_c + j - j0]
+
+
+@njit(cache=True)
+def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, active, cav, w_s, w_c,
+              j0, j1):
+    """
+    Band matrix and right-hand side of one set (reynolds.SetSystem) on the free nodes.
+
+    Row m is the mass balance of free cell (i, j); the column of a neighbour
+    takes its Poiseuille coefficient if it is active (unknown p / p_scale), its
+    fill coefficient if cavitated (unknown theta); imposed neighbours (p = 0,
+    theta = 1) and the full neighbours' theta = 1 go to the right-hand side.
+    """
+    n_s = active.shape[0]
+    n_c = active.shape[1]
+    bw = j1 - j0
     ab[:, :] = 0.0
-    for i in range(n_s):
-        for j in range(n_c):
-            m = i * n_c + j
-            if not free[i, j]:
-                ab[m, bw] = 1.0
-                rhs[m] = 0.0
-                continue
-            # Row m: mass balance of cell (i, j). Column weights: pressure columns (active)
-            # take the Poiseuille coefficients, fill columns (cavitated) the fill ones,
-            # imposed nodes neither; theta = 1 of active and imposed nodes goes to the rhs.
+    for i in range(1, n_s - 1):
+        for j in range(j0, j1):
+            m = (i - 1) * bw + j - j0
             b = s * w_s[i] * w_c[j] * r_hist[i, j]
-            # Poiseuille part.
-            diag_p = 0.0
-            if i < n_s - 1:
-                gg = g_s[i, j] * p_scale
-                diag_p += gg
-                if active[i + 1, j]:
-                    ab[m, bw + n_c] -= gg
-            if i > 0:
-                gg = g_s[i - 1, j] * p_scale
-                diag_p += gg
-                if active[i - 1, j]:
-                    ab[m, bw - n_c] -= gg
+            # Poiseuille part: the four faces (the s ends are imposed rows, never free).
+            gg_up = g_s[i, j] * p_scale
+            gg_dn = g_s[i - 1, j] * p_scale
+            diag_p = gg_up + gg_dn
+            if active[i + 1, j]:
+                ab[m, bw + bw] -= gg_up
+            if active[i - 1, j]:
+                ab[m, 0] -= gg_dn
             if j < n_c - 1:
                 gg = g_c[i, j] * p_scale
                 diag_p += gg
@@ -325,23 +383,19 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, ac
             # Fill part: storage and upwind Couette outflow on the diagonal, inflow off it.
             diag_t = store[i, j]
             if u > 0:
-                if i < n_s - 1:
-                    diag_t += abs(couette[i, j])
-                if i > 0:
-                    cf = abs(couette[i - 1, j])
-                    if cav[i - 1, j]:
-                        ab[m, bw - n_c] -= cf
-                    else:
-                        b += cf
+                diag_t += abs(couette[i, j])
+                cf = abs(couette[i - 1, j])
+                if cav[i - 1, j]:
+                    ab[m, 0] -= cf
+                else:
+                    b += cf
             elif u < 0:
-                if i > 0:
-                    diag_t += abs(couette[i - 1, j])
-                if i < n_s - 1:
-                    cf = abs(couette[i, j])
-                    if cav[i + 1, j]:
-                        ab[m, bw + n_c] -= cf
-                    else:
-                        b += cf
+                diag_t += abs(couette[i - 1, j])
+                cf = abs(couette[i, j])
+                if cav[i + 1, j]:
+                    ab[m, bw + bw] -= cf
+                else:
+                    b += cf
             if cav[i, j]:
                 ab[m, bw] = diag_t
             else:
@@ -352,7 +406,7 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, free, ac
 
 @njit(cache=True)
 def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess, guess_z,
-                 guess_scale, guess_cav, dx, width):
+                 guess_scale, guess_cav, dx):
     """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h."""
     n_lands, n_s, n_c = cav.shape
     n_x = g.shape[0]
@@ -370,7 +424,7 @@ def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess
             np.ascontiguousarray(h[:, lo:hi]), np.ascontiguousarray(g[:, :, lo:hi]),
             np.ascontiguousarray(r_hist[:, lo:hi]), mu, u, s, a0, ds, dc, dirichlet_c[k, 0],
             dirichlet_c[k, 1], cav[k], use_guess, guess_z[k], guess_scale[k], guess_cav[k], dx,
-            p_l, th_l, dp_l, z[k], solved[k], width)
+            p_l, th_l, dp_l, z[k], solved[k])
         n_factor += n_k
         if status != OK:
             return status, p, theta, dp, z, scales, solved, n_factor
@@ -399,8 +453,7 @@ def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx)
         use = True
     status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
         h, g, r_hist, float(mu), float(u), float(s), float(a0), float(ds), float(dc),
-        dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float),
-        band_width_token(n_c))
+        dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float))
     FACTORIZATIONS[0] += n_factor
     if status != OK:
         return status, None, None, None, None

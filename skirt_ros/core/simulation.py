@@ -19,34 +19,17 @@ import time
 
 import numpy as np
 
-from skirt_ros.core import dynamics, friction, step_kernels
+from skirt_ros.core import dynamics, friction, newton_kernel
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
 from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
 from skirt_ros.core.results import CycleSummary, StepResult
-from skirt_ros.core import land_kernel
-from skirt_ros.core.reynolds import DIRICHLET, NEUMANN, ReynoldsGrid, violations
+from skirt_ros.core.reynolds import DIRICHLET, NEUMANN, ReynoldsGrid
 from skirt_ros.core.rheology import oil_temperature_c
 
 
-def _newton_step(jacobian, rhs):
-    """
-    Solve for the Newton step of the unknowns.
-
-    Least squares where the film gives no stiffness (e.g. a massless piston on a
-    fully cavitated land), so a hard step never raises.
-    """
-    if not (np.all(np.isfinite(jacobian)) and np.all(np.isfinite(rhs))):
-        return np.zeros(2)
-    try:
-        delta = np.linalg.solve(jacobian, rhs)
-        if np.all(np.isfinite(delta)):
-            return delta
-    except np.linalg.LinAlgError:
-        pass
-    return np.linalg.lstsq(jacobian, rhs, rcond=1e-12)[0]
-
+FIELD_GUESS = True
 
 # Relative 2-norm error of the elastic modes kept when a dense compliance is coupled.
 MODAL_ERROR = 1e-2
@@ -86,6 +69,22 @@ class Simulation:
         self.set_oil(config.oil.vogel)
         self.set_boundary_friction_coefficient(config.contact.boundary_friction_coefficient)
         self.contact = make_contact_model(config.contact)
+        kind, params, ln_x, ln_delta = self.contact.kernel_args()
+        self._skirt = newton_kernel.Skirt(
+            w_force=self.w_force, w_moment=self.w_moment, wf_force=self.wf_force,
+            wf_moment=self.wf_moment, node_area_m2=g.node_area_m2, land_free=self.land_free,
+            dirichlet_c=self.land_dirichlet_c, axial_spacing_m=g.axial_spacing_m,
+            circumferential_spacing_m=g.circumferential_spacing_m,
+            skirt_length_m=pis.skirt_length_m, contact_kind=kind, contact_params=params,
+            contact_ln_x=ln_x, contact_ln_delta=ln_delta)
+        solver = config.solver
+        self._settings = newton_kernel.Settings(
+            eccentricity_tolerance_m=solver.eccentricity_tolerance * pis.radial_clearance_m,
+            max_iterations=solver.max_iterations,
+            switch_tolerance=10.0 * solver.pressure_tolerance,
+            superposition_steps=solver.superposition_steps)
+        # Band factorisations done so far (both lands), for benchmarks.
+        self.factorizations = np.zeros(1, dtype=np.int64)
         self.reset()
 
     # ----------------------------------------------------------------- run-time settings
@@ -106,6 +105,7 @@ class Simulation:
         self.e = np.zeros(2)
         self.e_rate = np.zeros(2)
         self._history = None     # (e, e_rate, content, dt) of the step before, for BDF2
+        self._fields = []        # (p, theta, dt) of the last two sub-steps
         self._points = []        # (e, dt) of the last sub-steps, for the error estimate
         self.step_error_m = 0.0
         self.content_m = None    # oil content r = fill * h of every node
@@ -216,13 +216,13 @@ class Simulation:
         sets = self.sets.copy()
         amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
         return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
-                self.elastic_m.copy(), amplitudes, list(self._points))
+                self.elastic_m.copy(), amplitudes, list(self._points), list(self._fields))
 
     def _restore(self, saved):
         """Return to a snapshot."""
         (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
-         self.modal_amplitudes_m, points) = saved
-        self._points = list(points)
+         self.modal_amplitudes_m, points, fields) = saved
+        self._points, self._fields = list(points), list(fields)
         self.sets = sets.copy()
         self.e, self.e_rate = self.e.copy(), self.e_rate.copy()
 
@@ -278,232 +278,70 @@ class Simulation:
         # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
         modes = self._modes()
         films = [self.dh_de * (dt / a0)]
-        start = [self.e_rate]
+        x_last = [self.e_rate]
         if modes is not None:
             films.append(modes[0])
-            start.append(self.modal_amplitudes_m)
-        n_x = sum(f.shape[0] for f in films)
+            x_last.append(self.modal_amplitudes_m)
+        else:
+            modes = (np.zeros((0,) + self.grid.shape), np.zeros(0))
+        g = np.ascontiguousarray(np.concatenate(films))
+        x_last = np.concatenate(x_last)
+        n_x = g.shape[0]
         mass = np.zeros((n_x, n_x))
         mass[:2, :2] = self.mass * (a0 / dt)
         inertia = np.zeros(n_x)
         inertia[:2] = self.mass @ rate_hist / dt
-        ctx = {'h_base': self._film(e_hist, np.zeros(self.grid.shape)),
-               'g': np.concatenate(films), 'mass_term': mass, 'inertia': inertia, 'mu': mu,
-               'u_liner': u_liner, 'u_piston': u_piston, 'r_hist': r_hist, 'dt': dt,
-               'a0': a0, 'ext': ext, 'conrod': conrod, 'modes': modes,
-               'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
-        tol_e = cfg.solver.eccentricity_tolerance * cfg.piston.radial_clearance_m
-        # Trials far off (a diverging sub-step before it is redone) may overflow; they are
-        # rejected by their infinite residual, so the warnings carry no information.
-        with np.errstate(over='ignore', invalid='ignore'):
-            x, state, it, converged = self._solve(np.concatenate(start), ctx, tol_e)
-        h, theta = state['h'], state['theta']
-        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m, dt)
-        self.e, self.e_rate = e_hist + x[:2] * (dt / a0), x[:2].copy()
-        self.content_m = theta * h
-        if modes is not None:
-            self.modal_amplitudes_m = x[2:].copy()
-            self.elastic_m = np.tensordot(self.modal_amplitudes_m, modes[0], axes=1)
-        return {'kin': kin, 'mu': mu, 'temp_c': temp_c, 'h': h, 'p': state['p'],
-                'theta': theta, 'p_c': state['p_c'], 'ext': ext, 'friction': state['friction'],
-                'iterations': it, 'converged': converged}
-
-    def _solve(self, x_last, ctx, tol_e):
-        """Unknowns, fields and iteration count of one step."""
+        case = newton_kernel.Case(
+            h_base_m=self._film(e_hist, np.zeros(self.grid.shape)), g=g,
+            r_hist_m=np.ascontiguousarray(r_hist), mass_term=mass, inertia=inertia,
+            ext_force_n=float(ext.force_n), ext_moment_nm=float(ext.moment_nm), mu_pa_s=mu,
+            u_liner_m_s=u_liner, contact_shear=self._contact_shear(u_piston),
+            tan_conrod=math.tan(conrod), storage_per_s=1.0 / dt, a0=a0, dt_s=dt,
+            modes=np.ascontiguousarray(modes[0]), compliance_m_per_n=modes[1])
         # Start from the rates extrapolated linearly, else the last rates, else rest.
-        starts = [x_last.copy()]
+        starts = [x_last, x_last.copy()]
+        starts[1][:2] = 0.0
         if self._history is not None:
             extrapolated = x_last.copy()
             extrapolated[:2] = 2.0 * self.e_rate - self._history[1]
             starts.insert(0, extrapolated)
-        rest = x_last.copy()
-        rest[:2] = 0.0
-        starts.append(rest)
-        for x in starts:
-            state = self._state_at(x, ctx)
-            if 'failed' not in state:
-                break
-        if 'failed' in state:   # the lands cannot be solved: hold the piston, flag the step
-            return x_last.copy(), self._held(ctx, x_last), 0, False
-        if self.config.solver.mode == 'linearized':
-            return self._linearized(x, ctx, tol_e, state)
-        return self._converged(x, ctx, tol_e, state)
+        # The fields extrapolated from the last two sub-steps predict the cavitated sets.
+        fields = self._fields
+        use_guess = len(fields) == 2 and FIELD_GUESS
+        if use_guess:
+            (p0, th0, dt0), (p1, th1, dt1) = fields
+            w = dt / dt1
+            p_guess, th_guess = p1 + w * (p1 - p0), th1 + w * (th1 - th0)
+        else:
+            p_guess = th_guess = case.h_base_m
+        status, x, state, it, converged = newton_kernel.solve_substep(
+            np.array(starts), len(starts) - 2, case, self._skirt, self._settings, self.sets,
+            self.factorizations, p_guess, th_guess, use_guess)
+        h, theta = state.h, state.theta
+        self._fields = (fields + [(state.p, theta, dt)])[-2:]
+        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m, dt)
+        self.e, self.e_rate = e_hist + x[:2] * (dt / a0), x[:2].copy()
+        self.content_m = theta * h
+        if n_x > 2:
+            self.modal_amplitudes_m = x[2:].copy()
+            self.elastic_m = np.tensordot(self.modal_amplitudes_m, modes[0], axes=1)
+        f = state.friction
+        return {'kin': kin, 'mu': mu, 'temp_c': temp_c, 'h': h, 'p': state.p,
+                'theta': theta, 'p_c': state.p_c, 'ext': ext,
+                'friction': (f[0], f[1], f[2], f[3], f[4]), 'iterations': int(it),
+                'converged': bool(converged)}
 
-    def _held(self, ctx, x):
-        """Fields of a step the lands could not take: the film at rest, no film pressure."""
-        h = step_kernels.film_m(ctx['h_base'], x, ctx['g'])
-        p = np.zeros(self.grid.shape)
-        return {'h': h, 'p': p, 'theta': np.ones(self.grid.shape),
-                'p_c': self.contact.pressure_pa(h), 'friction': (0.0, 0.0, 0.0, 0.0, 0.0)}
-
-    def _linearized(self, x, ctx, tol_e, state):
-        """
-        Take one Newton step from the lands solved at x, kept if its sets hold.
-
-        The fields at the corrected unknowns come from superposition. When a node
-        would switch there, the lands are solved at the corrected unknowns and the
-        step repeated; if that stalls, the damped, converged iteration takes over.
-        """
-        for it in range(1, self.config.solver.max_iterations + 1):
-            ctx['friction'] = state['friction']
-            delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
-                                  ctx)
-            predicted = self._predicted(state, x + delta, ctx)
-            # Keep the prediction when its sets hold and the balance improved (contact is
-            # non-linear, so the linear step can overshoot where the skirt touches).
-            if predicted is not None and self._norm(
-                    self._residual(x + delta, predicted['loads'], ctx)) \
-                    <= 0.5 * self._norm(state['residual']):
-                return x + delta, predicted, it, True
-            trial = self._state_at(x + delta, ctx)
-            if not self._norm(trial['residual']) < self._norm(state['residual']):
-                return self._converged(x, ctx, tol_e, state)
-            x, state = x + delta, trial
-        return x, state, it, False
-
-    def _converged(self, x, ctx, tol_e, state):
-        """Damped Newton with exact land solves until the unknowns settle."""
-        dt, a0 = ctx['dt'], ctx['a0']
-        for it in range(1, self.config.solver.max_iterations + 1):
-            # Friction is lagged by one iteration: refresh it and the residual it enters.
-            ctx['friction'] = state['friction']
-            state['residual'] = self._residual(x, state['loads'], ctx)
-            delta = self._limited(_newton_step(state['jacobian'], -state['residual']), state,
-                                  ctx)
-            # Settled: the next step would move the eccentricities (and the deformation)
-            # by less than the tolerance.
-            if np.max(np.abs(delta[:2])) * dt / a0 <= tol_e and \
-                    (delta.size == 2 or np.max(np.abs(delta[2:])) <= tol_e):
-                return x, state, it, True
-            t, norm0 = 1.0, self._norm(state['residual'])
-            while True:   # backtracking: the sets make the balance only piecewise smooth
-                trial = self._state_at(x + t * delta, ctx, guess=state)
-                if 'failed' not in trial and \
-                        self._norm(trial['residual']) <= (1.0 - 1e-4 * t) * norm0:
-                    break
-                if t < 1e-3:    # no descent: take the short step if the lands took it
-                    if 'failed' in trial:
-                        return x, state, it, False
-                    break
-                t *= 0.5
-            x, state = x + t * delta, trial
-        return x, state, it, False
-
-    def _predicted(self, state, x, ctx):
-        """Fields at the unknowns x by superposition from state; None if a node would switch."""
-        d_x = x - state['x']
-        h = step_kernels.film_m(ctx['h_base'], x, ctx['g'])
-        shape = self.grid.shape
-        p, theta = np.zeros(shape), np.ones(shape)
-        tol = 10.0 * self.config.solver.pressure_tolerance
-        z, scales, solved = state['linear']
-        for k, sl in enumerate(self.grid.land_slices):
-            free, cav = self.land_free[k], solved[k]
-            z_l = z[k][0] + np.tensordot(d_x, z[k][1:], axes=1)
-            p_l = np.where(free & ~cav, z_l * scales[k], 0.0)
-            # A cavitated node keeps its oil content while the gap changes.
-            th_l = np.where(cav, z_l * state['h'][:, sl] / h[:, sl], 1.0)
-            # Accept switches below the tolerance, projected onto p >= 0, fill <= 1.
-            to_cav, to_act = violations(free, cav, p_l, th_l, tol)
-            if to_cav.any() or to_act.any():
-                return None
-            p[:, sl], theta[:, sl] = np.maximum(p_l, 0.0), np.minimum(th_l, 1.0)
-        if not (np.all(np.isfinite(p)) and np.all(h > 0)):
-            return None
-        p_c = self.contact.pressure_pa(h)
-        shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'], ctx['u_piston'],
-                               ctx['conrod'])
-        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
-                'loads': self._loads(p, p_c, ctx)}
-
-    def _loads(self, p, p_c, ctx):
-        """Pressure loads of a trial: (force [N], moment [N m]), and the modal forces [N]."""
-        force, moment = step_kernels.pressure_loads(p, p_c, self.w_force, self.w_moment)
-        modal = None
-        if ctx['modes'] is not None:
-            modal = np.tensordot(ctx['modes'][0], (p + p_c) * self.grid.node_area_m2, axes=2)
-        return force, moment, modal
-
-    def _residual(self, x, loads, ctx):
-        """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
-        f_f, f_f_tan, m_f = ctx['friction'][:3]
-        ext = ctx['ext']
-        force, moment, modal = loads
-        res = ctx['mass_term'] @ x - ctx['inertia']
-        res[0] -= ext.force_n + f_f_tan + force
-        res[1] -= ext.moment_nm + m_f + moment
-        if modal is not None:
-            res[2:] = x[2:] / ctx['modes'][1] - modal
-        return res
-
-    def _limited(self, delta, state, ctx):
-        """Scale a step so no film node closes by more than half its gap (trust region)."""
-        ratio = step_kernels.film_change_ratio(delta, ctx['g'], state['h'])
-        return delta if ratio <= 0.5 else delta * (0.5 / ratio)
-
-    def _norm(self, residual):
-        """Size of a residual in N: force, moment over the skirt length, modal forces."""
-        scaled = np.array(residual, dtype=float)
-        scaled[1] /= self.config.piston.skirt_length_m
-        return float(np.linalg.norm(scaled))    # scaled internally: no overflow
-
-    def _state_at(self, x, ctx, guess=None):
-        """Solve the lands at x; a trial the lands cannot take gets an infinite residual."""
-        try:
-            with np.errstate(over='ignore', invalid='ignore'):
-                state = self._state_exact(x, ctx, guess)
-        except np.linalg.LinAlgError:
-            state = None
-        if state is None or not np.all(np.isfinite(state['residual'])):
-            return {'x': x, 'residual': np.full(x.shape, np.inf), 'failed': True}
-        return state
-
-    def _state_exact(self, x, ctx, guess=None):
-        """
-        Solve the lands exactly at x: fields, residual and its Jacobian (superposition).
-
-        guess, a state solved near x, predicts the cavitated sets at x by
-        superposition, which usually saves the set iterations. None if the lands
-        cannot be solved (a singular matrix).
-        """
-        g = ctx['g']
-        h = step_kernels.film_m(ctx['h_base'], x, g)
-        linear, d_x = None, None
-        if guess is not None and 'linear' in guess:
-            linear, d_x = guess['linear'], x - guess['x']
-        g_grid = self.grid
-        status, p, theta, dp, linear = land_kernel.solve_lands(
-            h, g, ctx['r_hist'], ctx['mu'], ctx['u_liner'], 1.0 / ctx['dt'], ctx['a0'],
-            g_grid.axial_spacing_m, g_grid.circumferential_spacing_m, self.land_dirichlet_c,
-            self.sets, linear, d_x)
-        if status != land_kernel.OK:
-            return None
-        p_c, dpc_dh = self.contact.pressure_and_derivative(h)
-        shear = self._friction(p, theta, h, p_c, ctx['mu'], ctx['u_liner'],
-                               ctx['u_piston'], ctx['conrod'])
-        loads = self._loads(p, p_c, ctx)
-        residual = self._residual(x, loads, ctx)
-        jacobian = ctx['mass_term'].copy()
-        jacobian[:2] -= step_kernels.load_derivatives(dp, dpc_dh, g, self.w_force,
-                                                      self.w_moment)
-        if ctx['modes'] is not None:
-            vectors, compliance = ctx['modes']
-            d_force = (dp + dpc_dh[None] * g) * self.grid.node_area_m2
-            jacobian[2:] = -np.tensordot(vectors, d_force, axes=([1, 2], [1, 2]))
-            jacobian[2:, 2:] += np.diag(1.0 / compliance)
-        return {'x': x, 'h': h, 'p': p, 'theta': theta, 'p_c': p_c, 'friction': shear,
-                'loads': loads, 'residual': residual, 'jacobian': jacobian, 'linear': linear}
+    def _contact_shear(self, u_piston):
+        """Boundary shear per contact pressure: -C_f sign(u_piston), opposing the sliding."""
+        if u_piston == 0.0:
+            return 0.0
+        return -self.boundary_friction_coefficient * math.copysign(1.0, u_piston)
 
     def _friction(self, p, theta, h, p_c, mu, u_liner, u_piston, conrod):
-        """Axial friction on the piston (+x): film shear and boundary contact, with moments."""
-        # Boundary shear opposes the sliding of the piston: -C_f sign(u_piston) P_c.
-        contact_shear = -self.boundary_friction_coefficient * math.copysign(1.0, u_piston) \
-            if u_piston != 0.0 else 0.0
-        f_h, f_c, m_f = step_kernels.shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear,
-                                                self.wf_force, self.wf_moment,
-                                                self.grid.axial_spacing_m)
-        f_f = f_h + f_c
-        return (f_f, f_f * math.tan(conrod), m_f, f_h, f_c)
+        """Axial friction on the piston (+x): (F_f, F_f tan(phi), M_f, film, contact part)."""
+        return tuple(newton_kernel.friction(p, theta, h, p_c, mu, u_liner,
+                                            self._contact_shear(u_piston), math.tan(conrod),
+                                            self._skirt))
 
     # ------------------------------------------------------------------------- results
     def _result(self, s, phi, p_cyl, speed_rpm, iterations, converged, wall_s):

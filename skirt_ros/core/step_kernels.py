@@ -5,8 +5,8 @@ Each is a few sums over the skirt nodes that numpy would spread over many
 small calls; the stepper evaluates them several times per sub-step.
 """
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 
 @njit(cache=True)

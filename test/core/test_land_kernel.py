@@ -79,10 +79,11 @@ def test_set_guess_by_superposition_reaches_the_same_solution():
     np.testing.assert_allclose(theta, th_ref, rtol=0, atol=1e-10)
 
 
-def test_band_lu_without_pivoting_solves_a_column_dominant_system():
+@pytest.mark.parametrize('bw', [5, 9, 13])    # compiled for constant 5 and 9; 13 generic
+def test_band_lu_without_pivoting_solves_a_column_dominant_system(bw):
     """The no-pivot band LU reproduces a dense solve of a random column-dominant band matrix."""
     rng = np.random.default_rng(3)
-    n, bw = 40, 5
+    n = 60
     a = np.zeros((n, n))
     for k in range(-bw, bw + 1):
         a += np.diag(rng.normal(size=n - abs(k)), k)
@@ -93,6 +94,6 @@ def test_band_lu_without_pivoting_solves_a_column_dominant_system():
             ab[m, j - m + bw] = a[m, j]
     b = rng.normal(size=n)
     x = b.copy()
-    assert land_kernel._band_factor(ab, land_kernel.band_width_token(bw))
-    land_kernel._band_solve(ab, land_kernel.band_width_token(bw), x)
+    assert land_kernel._factor(ab, bw)
+    land_kernel._solve(ab, bw, x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)

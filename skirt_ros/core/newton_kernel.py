@@ -1,0 +1,292 @@
+"""
+The coupled Newton of one sub-step, compiled (docs/SOLVER.md, "The coupled step").
+
+Unknowns x: the two eccentricity rates, then the elastic mode amplitudes. At
+each trial both lands are solved exactly (land_kernel) and superposition gives
+the Jacobian of eq. 1 and of the modal balance. A damped Newton with a trust
+region and backtracking settles x; a step whose superposed fields keep the
+cavitated sets and already settle the balance is taken without another land
+solve (`solver.superposition_steps`). In Python this loop cost more than its
+arithmetic, so all of it runs here; `Simulation._substep` only prepares it.
+"""
+
+from collections import namedtuple
+
+from numba import njit
+import numpy as np
+
+from skirt_ros.core.contact import contact_pressure
+from skirt_ros.core.land_kernel import _solve_lands, OK
+from skirt_ros.core.step_kernels import film_change_ratio, film_m, load_derivatives
+from skirt_ros.core.step_kernels import pressure_loads, shear_sums
+
+# What one sub-step gives the Newton: the film per unit of each unknown, the BDF
+# history, the inertia terms, the external load and the oil.
+Case = namedtuple('Case', [
+    'h_base_m', 'g', 'r_hist_m', 'mass_term', 'inertia', 'ext_force_n', 'ext_moment_nm',
+    'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'storage_per_s', 'a0', 'dt_s',
+    'modes', 'compliance_m_per_n'])
+
+# What stays fixed for a Simulation: load weights, land layout, contact model.
+Skirt = namedtuple('Skirt', [
+    'w_force', 'w_moment', 'wf_force', 'wf_moment', 'node_area_m2', 'land_free',
+    'dirichlet_c', 'axial_spacing_m', 'circumferential_spacing_m', 'skirt_length_m',
+    'contact_kind', 'contact_params', 'contact_ln_x', 'contact_ln_delta'])
+
+Settings = namedtuple('Settings', [
+    'eccentricity_tolerance_m', 'max_iterations', 'switch_tolerance', 'superposition_steps'])
+
+# One solved trial. z, scales, solved: the lands' superposition data (land_kernel).
+State = namedtuple('State', [
+    'ok', 'x', 'h', 'p', 'theta', 'p_c', 'friction', 'force', 'moment', 'modal', 'residual',
+    'jacobian', 'z', 'scales', 'solved'])
+
+# Status of solve_substep.
+SOLVED = 0
+HELD = 1
+
+
+@njit(cache=True)
+def friction(p, theta, h, p_c, mu, u_liner, contact_shear, tan_conrod, skirt):
+    """(F_f, F_f tan(phi), M_f, film part, contact part) of the shear on the skirt [N, N m]."""
+    f_h, f_c, m_f = shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear, skirt.wf_force,
+                               skirt.wf_moment, skirt.axial_spacing_m)
+    f_f = f_h + f_c
+    return np.array([f_f, f_f * tan_conrod, m_f, f_h, f_c])
+
+
+@njit(cache=True)
+def _loads(p, p_c, case, skirt):
+    """Lateral force, moment and modal forces of the normal pressure p + p_c."""
+    force, moment = pressure_loads(p, p_c, skirt.w_force, skirt.w_moment)
+    n_modes = case.modes.shape[0]
+    modal = np.zeros(n_modes)
+    for k in range(n_modes):
+        modal[k] = np.sum(case.modes[k] * (p + p_c) * skirt.node_area_m2)
+    return force, moment, modal
+
+
+@njit(cache=True)
+def _residual(x, force, moment, modal, fric, case):
+    """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
+    res = case.mass_term @ x - case.inertia
+    res[0] -= case.ext_force_n + fric[1] + force
+    res[1] -= case.ext_moment_nm + fric[2] + moment
+    for k in range(modal.shape[0]):
+        res[2 + k] = x[2 + k] / case.compliance_m_per_n[k] - modal[k]
+    return res
+
+
+@njit(cache=True)
+def _contact(h, skirt):
+    return contact_pressure(h, skirt.contact_kind, skirt.contact_params, skirt.contact_ln_x,
+                            skirt.contact_ln_delta)
+
+
+@njit(cache=True)
+def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
+    """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
+    g = case.g
+    h = film_m(case.h_base_m, x, g)
+    dx = x - guess.x if use_guess else np.zeros(x.shape[0])
+    status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
+        h, g, case.r_hist_m, case.mu_pa_s, case.u_liner_m_s, case.storage_per_s, case.a0,
+        skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
+        use_guess, guess.z, guess.scales, guess.solved, dx)
+    counters[0] += n_factor
+    p_c, dpc_dh = _contact(h, skirt)
+    fric = friction(p, theta, h, p_c, case.mu_pa_s, case.u_liner_m_s, case.contact_shear,
+                    case.tan_conrod, skirt)
+    force, moment, modal = _loads(p, p_c, case, skirt)
+    res = _residual(x, force, moment, modal, fric, case) if status == OK else \
+        np.full(x.shape[0], np.inf)
+    res_lagged = _residual(x, force, moment, modal, fric_lagged, case)
+    jac = case.mass_term.copy()
+    jac[:2] -= load_derivatives(dp, dpc_dh, g, skirt.w_force, skirt.w_moment)
+    n_modes = case.modes.shape[0]
+    for k in range(n_modes):
+        for j in range(x.shape[0]):
+            jac[2 + k, j] = -np.sum(case.modes[k] * (dp[j] + dpc_dh * g[j])
+                                    * skirt.node_area_m2)
+        jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
+    ok = status == OK and np.all(np.isfinite(res)) and np.all(np.isfinite(res_lagged))
+    return State(ok, x, h, p, theta, p_c, fric, force, moment, modal, res_lagged, jac, z,
+                 scales, solved)
+
+
+@njit(cache=True)
+def _newton_step(jac, rhs):
+    """
+    Solve for the Newton step: partial-pivot elimination, least squares if singular.
+
+    Least squares where the film gives no stiffness (e.g. a massless piston on a
+    fully cavitated land), so a hard step never fails.
+    """
+    n = rhs.shape[0]
+    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(rhs))):
+        return np.zeros(n)
+    a = jac.copy()
+    b = rhs.copy()
+    singular = False
+    for k in range(n):
+        piv = k + np.argmax(np.abs(a[k:, k]))
+        if a[piv, k] == 0.0:
+            singular = True
+            break
+        if piv != k:
+            for j in range(n):
+                a[k, j], a[piv, j] = a[piv, j], a[k, j]
+            b[k], b[piv] = b[piv], b[k]
+        for i in range(k + 1, n):
+            f = a[i, k] / a[k, k]
+            a[i, k:] -= f * a[k, k:]
+            b[i] -= f * b[k]
+    if not singular:
+        for i in range(n - 1, -1, -1):
+            b[i] = (b[i] - np.sum(a[i, i + 1:] * b[i + 1:])) / a[i, i]
+        if np.all(np.isfinite(b)):
+            return b
+    return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]
+
+
+@njit(cache=True)
+def _limited(delta, state, case):
+    """Scale a step so no film node closes by more than half its gap (trust region)."""
+    ratio = film_change_ratio(delta, case.g, state.h)
+    return delta if ratio <= 0.5 else delta * (0.5 / ratio)
+
+
+@njit(cache=True)
+def _norm(residual, skirt):
+    """Size of a residual in N: force, moment over the skirt length, modal forces."""
+    scaled = residual.copy()
+    scaled[1] /= skirt.skirt_length_m
+    return np.sqrt(np.sum(scaled * scaled))
+
+
+@njit(cache=True)
+def _settled(delta, case, settings):
+    """Tell whether a Newton step moves e (and the deformation) by less than the tolerance."""
+    tol = settings.eccentricity_tolerance_m
+    if np.max(np.abs(delta[:2])) * case.dt_s / case.a0 > tol:
+        return False
+    return delta.shape[0] == 2 or np.max(np.abs(delta[2:])) <= tol
+
+
+@njit(cache=True)
+def _predicted(state, x, case, skirt, settings):
+    """Fields at x by superposition from state; ok = False if a node would switch."""
+    h = film_m(case.h_base_m, x, case.g)
+    n_lands, n_s, n_c = state.solved.shape
+    p = np.zeros(h.shape)
+    theta = np.ones(h.shape)
+    d_x = x - state.x
+    tol = settings.switch_tolerance
+    ok = True
+    for k in range(n_lands):
+        free, cav = skirt.land_free[k], state.solved[k]
+        z_l = state.z[k, 0].copy()
+        for j in range(d_x.shape[0]):
+            z_l += d_x[j] * state.z[k, j + 1]
+        p_l = np.where(free & ~cav, z_l * state.scales[k], 0.0)
+        # A cavitated node keeps its oil content while the gap changes.
+        th_l = np.where(cav, z_l * state.h[:, k * n_c:(k + 1) * n_c]
+                        / h[:, k * n_c:(k + 1) * n_c], 1.0)
+        # Switches below the tolerance are projected onto p >= 0, fill <= 1.
+        p_tol = tol * max(np.max(np.abs(p_l)), 1.0)
+        if np.any(free & ~cav & (p_l < -p_tol)) or np.any(cav & (th_l > 1.0 + tol)):
+            ok = False
+        p[:, k * n_c:(k + 1) * n_c] = np.maximum(p_l, 0.0)
+        theta[:, k * n_c:(k + 1) * n_c] = np.minimum(th_l, 1.0)
+    ok = ok and np.all(np.isfinite(p)) and np.all(h > 0.0)
+    p_c, _ = _contact(h, skirt)
+    fric = friction(p, theta, h, p_c, case.mu_pa_s, case.u_liner_m_s, case.contact_shear,
+                    case.tan_conrod, skirt)
+    force, moment, modal = _loads(p, p_c, case, skirt)
+    res = _residual(x, force, moment, modal, fric, case)
+    return State(ok, x, h, p, theta, p_c, fric, force, moment, modal, res, state.jacobian,
+                 state.z, state.scales, state.solved)
+
+
+@njit(cache=True)
+def _converged(x, state, case, skirt, settings, sets, counters):
+    """Damped Newton with exact land solves until the unknowns settle."""
+    it = 0
+    for it in range(1, settings.max_iterations + 1):
+        # Friction is lagged by one iteration: refresh it and the residual it enters.
+        fric = state.friction
+        residual = _residual(x, state.force, state.moment, state.modal, fric, case)
+        delta = _limited(_newton_step(state.jacobian, -residual), state, case)
+        if _settled(delta, case, settings):
+            return x, state, it, True
+        if settings.superposition_steps:
+            predicted = _predicted(state, x + delta, case, skirt, settings)
+            if predicted.ok and _settled(_newton_step(state.jacobian, -predicted.residual),
+                                         case, settings):
+                return x + delta, predicted, it, True
+        t, norm0 = 1.0, _norm(residual, skirt)
+        while True:   # backtracking: the sets make the balance only piecewise smooth
+            trial = _exact(x + t * delta, state, True, fric, case, skirt, sets, counters)
+            if trial.ok and _norm(trial.residual, skirt) <= (1.0 - 1e-4 * t) * norm0:
+                break
+            if t < 1e-3:    # no descent: take the short step if the lands took it
+                if not trial.ok:
+                    return x, state, it, False
+                break
+            t *= 0.5
+        x, state = x + t * delta, trial
+    return x, state, it, False
+
+
+@njit(cache=True)
+def _field_guess(x, p_guess, theta_guess, sets, template):
+    """Return a state whose superposition data reproduce given fields (a set guess)."""
+    n_lands, n_s, n_c = sets.shape
+    z = np.zeros(template.z.shape)
+    for k in range(n_lands):
+        for i in range(n_s):
+            for j in range(n_c):
+                jj = k * n_c + j
+                z[k, 0, i, j] = theta_guess[i, jj] if sets[k, i, j] else p_guess[i, jj]
+    return State(True, x, template.h, template.p, template.theta, template.p_c,
+                 template.friction, 0.0, 0.0, template.modal, template.residual,
+                 template.jacobian, z, np.ones(n_lands), sets.copy())
+
+
+@njit(cache=True)
+def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess, theta_guess,
+                  use_field_guess):
+    """
+    Settle one sub-step from the first start the lands can take.
+
+    starts (n, n_x): trial unknowns in order of preference; i_last indexes the
+    previous sub-step's unknowns. sets: cavitated sets, updated in place.
+    p_guess, theta_guess: fields expected at this sub-step (extrapolated from
+    the last ones) that predict the cavitated set of the first solve.
+    Returns (status, x, state, iterations, converged); HELD when no start
+    could be solved: the piston is held at starts[i_last] with no film pressure.
+    """
+    n_lands, n_s, n_c = sets.shape
+    n_x = starts.shape[1]
+    shape = case.h_base_m.shape
+    none = State(False, starts[i_last].copy(), np.ones(shape), np.zeros(shape), np.ones(shape),
+                 np.zeros(shape), np.zeros(5), 0.0, 0.0, np.zeros(case.modes.shape[0]),
+                 np.zeros(n_x), np.zeros((n_x, n_x)), np.zeros((n_lands, n_x + 1, n_s, n_c)),
+                 np.ones(n_lands), np.zeros((n_lands, n_s, n_c), dtype=np.bool_))
+    state = none
+    for i in range(starts.shape[0]):
+        x = starts[i].copy()
+        guess = _field_guess(x, p_guess, theta_guess, sets, none) if use_field_guess else none
+        state = _exact(x, guess, use_field_guess, np.zeros(5), case, skirt, sets, counters)
+        if state.ok:
+            break
+    if not state.ok:
+        x = starts[i_last].copy()
+        h = film_m(case.h_base_m, x, case.g)
+        p_c, _ = _contact(h, skirt)
+        held = State(False, x, h, np.zeros(shape), np.ones(shape), p_c, np.zeros(5), 0.0, 0.0,
+                     none.modal, none.residual, none.jacobian, none.z, none.scales, none.solved)
+        return HELD, x, held, 0, False
+    x, state, it, converged = _converged(state.x, state, case, skirt, settings, sets,
+                                         counters)
+    return SOLVED, x, state, it, converged
