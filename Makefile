@@ -3,7 +3,8 @@
 #   make test   set up .venv (if needed) and run the whole test suite
 # Each setup step leaves a stamp in .venv/, so a second run redoes only what
 # changed: requirements.txt -> pip install; msg_defs/ -> cmake build of
-# skirt_msgs; setup.py/setup.cfg/package.xml -> editable install of skirt_ros.
+# skirt_msgs; setup.py/setup.cfg/package.xml -> editable install of skirt_ros;
+# skirt_ros/core/*.py -> compile of the numba kernels into numba's cache.
 
 SHELL := /bin/bash
 .SHELLFLAGS := -eu -o pipefail -c
@@ -21,17 +22,18 @@ STAMP_VENV := $(VENV)/.stamp-venv
 STAMP_REQ := $(VENV)/.stamp-requirements
 STAMP_MSGS := $(VENV)/.stamp-skirt-msgs
 STAMP_PKG := $(VENV)/.stamp-skirt-ros
+STAMP_JIT := $(VENV)/.stamp-kernels
 
 .PHONY: help setup demo test browser clean distclean
 
 help:
 	@echo "make demo       set up .venv and run the demo (.venv/bin/skirt demo)"
 	@echo "make test       set up .venv and run the whole test suite"
-	@echo "make setup      only set up .venv (requirements, skirt_msgs, skirt_ros)"
+	@echo "make setup      only set up .venv (requirements, skirt_msgs, skirt_ros, kernels)"
 	@echo "make clean      remove build/ (keeps .venv)"
 	@echo "make distclean  remove build/ and .venv"
 
-setup: $(STAMP_PKG)
+setup: $(STAMP_JIT)
 
 demo: setup
 	@if [ ! -x $(VENV)/bin/skirt ]; then \
@@ -125,6 +127,14 @@ $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard confi
 	@ln -sf $(ABS)/package.xml $(VENV)/share/skirt_ros/package.xml
 	@find $(VENV)/share/skirt_ros/config -type l -delete
 	@for f in config/*.yaml; do ln -sf $(ABS)/$$f $(VENV)/share/skirt_ros/config/; done
+	@touch $@
+
+# 5. The numba kernels, compiled once into their on-disk cache (about 2 min from
+#    nothing), so no node or test compiles them, and no two processes at once.
+$(STAMP_JIT): $(wildcard skirt_ros/core/*.py) $(STAMP_PKG)
+	@echo "make: compiling the numba kernels (about 2 min the first time)"
+	@$(VPY) -m skirt_ros.core.compile_kernels || { echo "make: compiling the numba" \
+	  "kernels failed (see above)" >&2; exit 1; }
 	@touch $@
 
 clean:

@@ -60,14 +60,14 @@ skirt_solver:
       composite_modulus_pa: 1.0e11  # [ours] E', general correlation only
       boundary_friction_coefficient: 0.15   # [T2] C_f
     grid:
-      n_circumferential: 20         # nodes per land, theta direction
+      n_circumferential: 8          # nodes per land, theta direction (see docs/SOLVER.md)
       n_axial: 30                   # nodes along the skirt
     solver:
       step_deg: 5.0                 # crank step of the published cadence
       superposition_steps: true     # a small step settled by superposition skips a land solve
       substeps: 1                   # solver sub-steps inside one step (outside the firing window)
-      firing_substeps: 5            # sub-steps in the firing window: 1 deg, see docs/SOLVER.md
-      firing_window_deg: [340.0, 480.0]   # crank-angle window of the firing sub-steps
+      firing_substeps: 3            # sub-steps in the firing window: 1.67 deg, see docs/SOLVER.md
+      firing_window_deg: [350.0, 450.0]   # crank-angle window of the firing sub-steps
       time_error_tolerance: 0.0     # step error estimate / clearance to halve a step (0 = off)
       max_iterations: 30
       pressure_tolerance: 1.0e-4    # superposition steps only (see the parameter description)

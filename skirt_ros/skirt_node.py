@@ -24,6 +24,7 @@ from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
 from skirt_ros import node_diagnostics
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.config_file import load_oils
@@ -74,6 +75,9 @@ class SkirtSolverNode(Node):
         self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
+        # Load (or compile) the solver's kernels now, not on the first step at the bench.
+        seconds = load_kernels()
+        self.get_logger().info(f'solver kernels ready in {seconds:.1f} s')
         self.worker = SolverWorker(Simulation(self.config), self.queue, self._publish,
                                    self._on_solver_error)
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,

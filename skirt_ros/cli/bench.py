@@ -1,8 +1,14 @@
-"""Measure solver speed: steps per second and real-time factor on one BLAS thread (JSON)."""
+"""
+Measure solver speed: steps per second and real-time factor on one BLAS thread (JSON).
+
+Each timed cycle is timed on its own and the figures are the median cycle
+(with the fastest and slowest), since a shared machine is noisy.
+"""
 
 import json
 import math
 import shlex
+import statistics
 import sys
 import time
 
@@ -14,7 +20,9 @@ def add_arguments(parser):
     add_config_arguments(parser)
     parser.add_argument('--warmup-cycles', type=int, default=1,
                         help='cycles run before timing (start-up transient)')
-    parser.add_argument('--cycles', type=int, default=1, help='timed cycles')
+    parser.add_argument('--cycles', type=int, default=5,
+                        help='timed cycles, each timed on its own (the figures are medians: '
+                        'a shared machine is noisy)')
     parser.add_argument('--json', metavar='PATH', help='also write the figures to PATH')
     parser.add_argument('--rerun', choices=('off', 'save'), default='off',
                         help='time with the Rerun sink saving to a temporary .rrd')
@@ -51,9 +59,13 @@ def run(args):
             from skirt_ros.io.rerun_sink import RerunSink
             sink = RerunSink.temporary_file()
             on_step = sink.log_step
-        wall_s, steps = _timed_cycles(sim, config, pressure, args.cycles, on_step)
+        walls = []
+        for _ in range(args.cycles):
+            wall_s, steps = _timed_cycles(sim, config, pressure, 1, on_step)
+            walls.append(wall_s)
         if sink is not None:
             sink.close()
+    wall_s = statistics.median(walls)
     step_engine_s = math.radians(config.solver.step_deg) / (
         2.0 * math.pi * config.engine.speed_rpm / 60.0)
     figures = {
@@ -62,10 +74,13 @@ def run(args):
         'step_deg': config.solver.step_deg,
         'speed_rpm': config.engine.speed_rpm,
         'rerun': args.rerun,
-        'steps': steps,
-        'wall_s': wall_s,
+        'steps_per_cycle': steps,
+        'cycles_timed': len(walls),
+        'wall_s_per_cycle': walls,
         'steps_per_second': steps / wall_s,
         'ms_per_step': 1e3 * wall_s / steps,
+        'ms_per_step_min': 1e3 * min(walls) / steps,
+        'ms_per_step_max': 1e3 * max(walls) / steps,
         'real_time_factor': steps * step_engine_s / wall_s,
         'blas_threads': 1,
     }

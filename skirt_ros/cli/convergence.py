@@ -1,11 +1,13 @@
 """
 Grid and time-step convergence of the cycle results (a table anyone can rerun).
 
-Two studies from the same configuration: grids coarse / default / fine with
-the configured stepping, and the configured stepping (finer in the firing
-window) beside uniform steps of 5, 2.5, 1 and 0.5 deg (solver sub-steps inside
-the 5 deg cadence) on the default grid. Each case runs until periodic; the
-table gives each figure and its difference from the finest case of its study.
+Three studies from the same configuration: grids coarse / default / fine
+with the configured stepping; the circumferential nodes alone (the axial ones
+kept), which is where the default grid is leanest; and the configured stepping
+(finer in the firing window) beside uniform steps of 5, 2.5, 1 and 0.5 deg
+(solver sub-steps inside the 5 deg cadence) on the default grid. Each case
+runs until periodic; the table gives each figure and its difference from the
+finest case of its study.
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -24,6 +26,9 @@ def add_arguments(parser):
     add_config_arguments(parser)
     parser.add_argument('--grid-factors', default='0.5,1,2',
                         help='grid refinement factors of the grid study (default 0.5,1,2)')
+    parser.add_argument('--circumferential-factors', default='0.5,1,2,4',
+                        help='refinement factors of the circumferential nodes alone '
+                        '(default 0.5,1,2,4)')
     parser.add_argument('--substeps', default='1,2,5,10',
                         help='sub-steps per cadence step of the time study (default 1,2,5,10)')
     parser.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
@@ -42,27 +47,35 @@ def _case(args):
     return row
 
 
-def _cases(base, pressure, grid_factors, substeps):
+def _grid_case(base, pressure, f_axial, f_circ, study):
+    """(config, pressure, label, study) of the base grid refined by f_axial x f_circ."""
+    na = max(4, int(round(base.grid.n_axial * f_axial)))
+    nc = max(4, int(round(base.grid.n_circumferential * f_circ)))
+    cfg = base.updated({'grid.n_circumferential': nc, 'grid.n_axial': na})
+    return (cfg, pressure, f'grid {na} x {2 * nc}', study)
+
+
+def _cases(base, pressure, grid_factors, circumferential_factors, substeps):
     """(config, pressure, label, study) of every case."""
-    cases = []
-    for f in grid_factors:
-        nc = max(4, int(round(base.grid.n_circumferential * f)))
-        na = max(4, int(round(base.grid.n_axial * f)))
-        cfg = base.updated({'grid.n_circumferential': nc, 'grid.n_axial': na})
-        cases.append((cfg, pressure, f'grid {na} x {2 * nc}', 'grid'))
+    cases = [_grid_case(base, pressure, f, f, 'grid') for f in grid_factors]
+    cases += [_grid_case(base, pressure, 1.0, f, 'circumferential')
+              for f in circumferential_factors]
     for n in substeps:
         cfg = base.updated({'solver.substeps': n, 'solver.firing_substeps': n})
         step = base.solver.step_deg / n
         cases.append((cfg, pressure, f'step {step:g} deg', 'time'))
     # The configured stepping (finer in the firing window), against the uniform steps.
-    cases.insert(len(grid_factors), (base, pressure, 'configured steps', 'time'))
+    cases.insert(len(grid_factors) + len(circumferential_factors),
+                 (base, pressure, 'configured steps', 'time'))
     return cases
 
 
 def _with_differences(rows):
     """Add each figure's relative difference from the finest case of its study."""
-    for study in ('grid', 'time'):
+    for study in ('grid', 'circumferential', 'time'):
         group = [r for r in rows if r['study'] == study]
+        if not group:
+            continue
         finest = group[-1]
         for r in group:
             for k in FIGURES:
@@ -88,8 +101,9 @@ def run(args):
     base, pressure = case
     try:
         grid_factors = [float(x) for x in args.grid_factors.split(',')]
+        circumferential = [float(x) for x in args.circumferential_factors.split(',')]
         substeps = [int(x) for x in args.substeps.split(',')]
-        cases = _cases(base, pressure, grid_factors, substeps)
+        cases = _cases(base, pressure, grid_factors, circumferential, substeps)
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt convergence: {err}', file=sys.stderr)
         return 2

@@ -139,7 +139,7 @@ PARAMETERS = (
     _p('contact.boundary_friction_coefficient', 0.15, float, 0.0, 1.0, '',
        'boundary friction coefficient C_f', low_inclusive=True, runtime_changeable=True),
     # grid
-    _p('grid.n_circumferential', 20, int, 4, 200, '', 'nodes per land in theta',
+    _p('grid.n_circumferential', 8, int, 4, 200, '', 'nodes per land in theta',
        low_inclusive=True),
     _p('grid.n_axial', 30, int, 4, 400, '', 'nodes along the skirt', low_inclusive=True),
     # solver
@@ -152,10 +152,10 @@ PARAMETERS = (
               'land solve)'),
     _p('solver.substeps', 1, int, 1, 100, '', 'solver sub-steps inside one step',
        low_inclusive=True),
-    _p('solver.firing_substeps', 5, int, 1, 100, '',
+    _p('solver.firing_substeps', 3, int, 1, 100, '',
        'sub-steps inside one step in the firing window (contact and fast secondary motion)',
        low_inclusive=True),
-    _p('solver.firing_window_deg', [340.0, 480.0], list, unit='deg',
+    _p('solver.firing_window_deg', [350.0, 450.0], list, unit='deg',
        description='crank-angle window [start, end] of the firing sub-steps; [] = none'),
     _p('solver.time_error_tolerance', 0.0, float, 0.0, 1.0, '',
        'estimated local error of e per step, relative to the clearance, above which the '

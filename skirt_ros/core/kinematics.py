@@ -42,6 +42,11 @@ class KinematicState:
     conrod_angular_acceleration_rad_s2: np.ndarray
 
 
+def _as_float(value):
+    """Return a float as a numpy scalar (cheaper than a 0-d array for the stepper), else an array."""
+    return np.float64(value) if isinstance(value, float) else np.asarray(value, dtype=float)
+
+
 class SliderCrank:
     """Offset slider-crank of crank radius r, con-rod length l and pin offset C_p [m]."""
 
@@ -64,7 +69,7 @@ class SliderCrank:
 
     def conrod_angle_rad(self, crank_angle_rad):
         """Con-rod angle Phi, sin(Phi) = (r sin(phi) + C_p) / l."""
-        phi = np.asarray(crank_angle_rad, dtype=float)
+        phi = _as_float(crank_angle_rad)
         return np.arcsin((self.crank_radius_m * np.sin(phi) + self.pin_offset_m) /
                          self.conrod_length_m)
 
@@ -77,7 +82,7 @@ class SliderCrank:
 
     def state(self, crank_angle_rad, omega_rad_s):
         """Return the KinematicState at crank angle(s) [rad] and angular speed [rad/s]."""
-        phi = np.asarray(crank_angle_rad, dtype=float)
+        phi = _as_float(crank_angle_rad)
         r, rod = self.crank_radius_m, self.conrod_length_m
         sin_phi, cos_phi = np.sin(phi), np.cos(phi)
         big_phi = self.conrod_angle_rad(phi)

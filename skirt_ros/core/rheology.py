@@ -91,8 +91,9 @@ class VogelOil:
         if np.any(t + self.theta2_c <= 0.0):
             raise ValueError(f'oil temperature {t_c!r} degC: must be > -theta2 = '
                              f'{-self.theta2_c:g} degC for the Vogel equation')
-        nu = self.a0_cst * np.exp(self.theta1_c / (self.theta2_c + t))
-        return float(nu) if nu.ndim == 0 else nu
+        if t.ndim == 0:     # the stepper's case: math is cheaper than numpy on a scalar
+            return self.a0_cst * math.exp(self.theta1_c / (self.theta2_c + float(t)))
+        return self.a0_cst * np.exp(self.theta1_c / (self.theta2_c + t))
 
     def viscosity_pa_s(self, t_c):
         """Dynamic viscosity [Pa s] at temperature t_c [degC] (scalar or array)."""
@@ -129,9 +130,11 @@ def liner_temperature_c(x_m, stroke_m, t_tdc_c, t_bdc_c):
     x is measured down the liner from the TDC position of the point considered; it is
     clipped to [0, S] so round-off at the dead centres cannot make the root imaginary.
     """
+    if isinstance(x_m, float):     # the stepper's case: math is cheaper than numpy
+        ratio = min(max(x_m / stroke_m, 0.0), 1.0)
+        return t_tdc_c - (t_tdc_c - t_bdc_c) * math.sqrt(ratio)
     ratio = np.clip(np.asarray(x_m, dtype=float) / stroke_m, 0.0, 1.0)
-    t = t_tdc_c - (t_tdc_c - t_bdc_c) * np.sqrt(ratio)
-    return float(t) if t.ndim == 0 else t
+    return t_tdc_c - (t_tdc_c - t_bdc_c) * np.sqrt(ratio)
 
 
 def oil_temperature_c(piston_displacement_m, stroke_m, t_tdc_c, t_bdc_c):

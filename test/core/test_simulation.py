@@ -136,10 +136,12 @@ def test_steps_in_the_firing_window_are_sub_stepped():
     assert sim._substeps(340.0, 5.0) == 5
     assert sim._substeps(475.0, 5.0) == 5
     assert sim._substeps(480.0, 5.0) == 1
-    wrap = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [700.0, 720.0]}))
+    wrap = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [700.0, 720.0],
+                                           'solver.firing_substeps': 5}))
     assert wrap._substeps(715.0, 5.0) == 5        # (715, 720]: the last step of the cycle
     assert wrap._substeps(0.0, 5.0) == 1
-    early = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [0.0, 10.0]}))
+    early = Simulation(SimConfig.from_flat({'solver.firing_window_deg': [0.0, 10.0],
+                                            'solver.firing_substeps': 5}))
     assert early._substeps(715.0, 5.0) == 1       # (715, 720] = (-5, 0]
     assert early._substeps(0.0, 5.0) == 5
 

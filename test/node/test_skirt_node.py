@@ -427,7 +427,9 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
 def test_solver_behind_skips_whole_cycles_and_always_advances_one_step(probe, tmp_path):
     probe.states.clear()
     probe.diags.clear()
-    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID, 'step_queue_size:=10')
+    # 20 sub-steps in every step make the solver slower than the inputs.
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID, 'step_queue_size:=10',
+                 'solver.substeps:=20', 'solver.firing_substeps:=20')
     try:
         probe.wait_for_node_inputs(node)
         engine = subprocess.run(
