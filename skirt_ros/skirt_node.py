@@ -22,9 +22,9 @@ from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
 
 from skirt_ros import node_diagnostics
+from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
-from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.config_file import load_oils

@@ -43,7 +43,7 @@ class KinematicState:
 
 
 def _as_float(value):
-    """Return a float as a numpy scalar (cheaper than a 0-d array for the stepper), else an array."""
+    """Return a float as a numpy scalar (cheaper than a 0-d array), else an array."""
     return np.float64(value) if isinstance(value, float) else np.asarray(value, dtype=float)
 
 
