@@ -159,3 +159,21 @@ def test_periodic_residual_compares_the_same_crank_angles():
             assert summary.periodic_residual > 0.0
             return
     pytest.fail('cycle 1 was not closed')
+
+
+def test_superposition_steps_agree_with_exact_land_solves():
+    """Newton steps taken from superposed fields save land solves and move a cycle < 0.5 %."""
+    flat = {'grid.n_axial': 16, 'grid.n_circumferential': 6}
+    cycles, factorizations = {}, {}
+    for superposition in (True, False):
+        cfg = SimConfig.from_flat({**flat, 'solver.superposition_steps': superposition})
+        sim = Simulation(cfg)
+        pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+        cycles[superposition] = run_cycles(cfg, pressure, cycles=2, simulation=sim).cycles[-1]
+        factorizations[superposition] = int(sim.factorizations[0])
+    # The peak pressure is the maximum of one node over the cycle: the most sensitive.
+    for name, rel in (('fmep_pa', 1e-3), ('min_moft_m', 1e-3), ('mean_power_loss_w', 1e-3),
+                      ('max_hydrodynamic_pressure_pa', 5e-3)):
+        assert getattr(cycles[True], name) == pytest.approx(getattr(cycles[False], name),
+                                                            rel=rel), name
+    assert factorizations[True] < 0.95 * factorizations[False]
