@@ -131,8 +131,11 @@ $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard confi
 
 # 5. The numba kernels, compiled once into their on-disk cache (about 2 min from
 #    nothing), so no node or test compiles them, and no two processes at once.
+#    numba invalidates a cache only when its own file changes, not when a kernel it
+#    calls does, so every change under core/ clears them all first.
 $(STAMP_JIT): $(wildcard skirt_ros/core/*.py) $(STAMP_PKG)
-	@echo "make: compiling the numba kernels (about 2 min the first time)"
+	@echo "make: compiling the numba kernels (about 2 min)"
+	@find skirt_ros -name '*.nbi' -delete -o -name '*.nbc' -delete
 	@$(VPY) -m skirt_ros.core.compile_kernels || { echo "make: compiling the numba" \
 	  "kernels failed (see above)" >&2; exit 1; }
 	@touch $@

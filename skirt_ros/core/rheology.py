@@ -87,13 +87,15 @@ class VogelOil:
 
     def kinematic_viscosity_cst(self, t_c):
         """Kinematic viscosity [cSt] at temperature t_c [degC] (scalar or array)."""
-        t = np.asarray(t_c, dtype=float)
-        if np.any(t + self.theta2_c <= 0.0):
+        scalar = isinstance(t_c, float)     # the stepper's case: math is cheaper than numpy
+        t = t_c if scalar else np.asarray(t_c, dtype=float)
+        if (t + self.theta2_c <= 0.0) if scalar else np.any(t + self.theta2_c <= 0.0):
             raise ValueError(f'oil temperature {t_c!r} degC: must be > -theta2 = '
                              f'{-self.theta2_c:g} degC for the Vogel equation')
-        if t.ndim == 0:     # the stepper's case: math is cheaper than numpy on a scalar
-            return self.a0_cst * math.exp(self.theta1_c / (self.theta2_c + float(t)))
-        return self.a0_cst * np.exp(self.theta1_c / (self.theta2_c + t))
+        if scalar:
+            return self.a0_cst * math.exp(self.theta1_c / (self.theta2_c + t))
+        nu = self.a0_cst * np.exp(self.theta1_c / (self.theta2_c + t))
+        return float(nu) if nu.ndim == 0 else nu
 
     def viscosity_pa_s(self, t_c):
         """Dynamic viscosity [Pa s] at temperature t_c [degC] (scalar or array)."""

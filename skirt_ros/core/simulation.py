@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from skirt_ros.core import dynamics, friction, newton_kernel
+from skirt_ros.core import dynamics, friction, newton_kernel, step_kernels, substep_kernel
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
@@ -28,8 +28,6 @@ from skirt_ros.core.results import CycleSummary, StepResult
 from skirt_ros.core.reynolds import DIRICHLET, NEUMANN, ReynoldsGrid
 from skirt_ros.core.rheology import oil_temperature_c
 
-
-FIELD_GUESS = True
 
 # Relative 2-norm error of the elastic modes kept when a dense compliance is coupled.
 MODAL_ERROR = 1e-2
@@ -53,6 +51,10 @@ class Simulation:
         self.w_force, self.w_moment = dynamics.film_load_weights(g, pis)
         self.wf_force, self.wf_moment = dynamics.friction_load_weights(g, eng)
         self.compliance = compliance if compliance is not None else RigidCompliance()
+        self._land_area_m2 = g.land_area_m2
+        # Film of the centred rigid skirt: clearance plus barrel profile.
+        self._h_rigid_m = np.ascontiguousarray(
+            pis.radial_clearance_m + self.profile_m[:, None] + np.zeros(g.shape))
         y_frac = g.axial_position_m / pis.skirt_length_m
         # d h / d e_t and d h / d e_b at every node.
         self.dh_de = np.stack([-(1.0 - y_frac)[:, None] * g.cos_theta[None, :],
@@ -180,17 +182,74 @@ class Simulation:
     def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub):
         """Advance d_phi from prev_deg in n_sub sub-steps; return (last state, iterations, ok)."""
         dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
-        iterations, converged = 0, True
-        for k in range(1, n_sub + 1):
-            phi_k = (prev_deg + d_phi * k / n_sub) % 720.0
-            # Sub-steps see the cylinder pressure interpolated between the two samples.
-            p_k = p_prev + (p_cyl - p_prev) * k / n_sub
-            state = self._substep(phi_k, p_k, speed_rpm, dt)
-            iterations += state['iterations']
-            converged &= state['converged'] and self._accurate(dt)
-        return state, iterations, converged
+        k = np.arange(1, n_sub + 1)
+        phi_deg = (prev_deg + d_phi * k / n_sub) % 720.0
+        # Sub-steps see the cylinder pressure interpolated between the two samples.
+        loads, last = self._loads(phi_deg, p_prev + (p_cyl - p_prev) * k / n_sub, speed_rpm)
+        modes = self._modes()
+        if modes is None:
+            modes = (np.zeros((0,) + self.grid.shape), np.zeros(0))
+        after, state, e_path, iterations, converged, _ = substep_kernel.advance(
+            self._motion(), loads, dt, self.mass, self._h_rigid_m, self.dh_de,
+            np.ascontiguousarray(modes[0]), modes[1], self._skirt, self._settings, self.sets,
+            self.factorizations)
+        self._set_motion(after, modes[0])
+        for e in e_path:
+            converged = self._accurate(dt, e) and converged
+        f = state.friction
+        last.update({'h': state.h, 'p': state.p, 'theta': state.theta, 'p_c': state.p_c,
+                     'friction': (f[0], f[1], f[2], f[3], f[4])})
+        return last, int(iterations), bool(converged)
 
-    def _accurate(self, dt):
+    def _loads(self, phi_deg, p_cyl, speed_rpm):
+        """
+        Loads and oil of sub-steps at crank angles phi_deg, as substep_kernel.Loads.
+
+        Also returns the kinematics, viscosity and oil temperature of the last one.
+        (Scalar by scalar: numpy on arrays of one to five values costs more.)
+        """
+        cfg = self.config
+        omega = omega_rad_s(speed_rpm)
+        rows = []
+        for phi, p in zip(phi_deg.tolist(), p_cyl.tolist()):
+            kin = self.crank.state(math.radians(phi), omega)
+            temp_c = oil_temperature_c(float(kin.x_m), cfg.engine.stroke_m,
+                                       cfg.thermal.liner_temperature_tdc_c,
+                                       cfg.thermal.liner_temperature_bdc_c)
+            mu = float(self.oil.viscosity_pa_s(temp_c))
+            ext = dynamics.external_force_moment(kin, dynamics.gas_force_n(p, cfg.engine),
+                                                 cfg.engine, cfg.piston)
+            u_piston = float(kin.piston_speed_m_s)
+            # The liner slides at -dx/dt past the skirt.
+            rows.append((mu, -u_piston, self._contact_shear(u_piston),
+                         math.tan(float(kin.conrod_angle_rad)), ext.force_n, ext.moment_nm))
+        loads = substep_kernel.Loads(*(np.array(column) for column in zip(*rows)))
+        return loads, {'kin': kin, 'mu': mu, 'temp_c': temp_c}
+
+    def _motion(self):
+        """The state between sub-steps as a substep_kernel.Motion."""
+        shape = self.grid.shape
+        none = np.zeros(shape)
+        e_old, rate_old, r_old, dt_old = self._history or (np.zeros(2), np.zeros(2), none, 1.0)
+        fields = [(none, none, 1.0)] * (2 - len(self._fields)) + list(self._fields)
+        (p0, th0, dt0), (p1, th1, dt1) = fields
+        amplitudes = self.modal_amplitudes_m if self.modal_amplitudes_m is not None \
+            else np.zeros(0)
+        return substep_kernel.Motion(
+            self.e, self.e_rate, self.content_m, amplitudes, self._history is not None, e_old,
+            rate_old, r_old, float(dt_old), len(self._fields), p0, th0, float(dt0), p1, th1,
+            float(dt1))
+
+    def _set_motion(self, m, mode_shapes):
+        """Take the state after the sub-steps from a substep_kernel.Motion."""
+        self.e, self.e_rate, self.content_m = m.e_m, m.e_rate_m_s, m.content_m
+        self._history = (m.e_old_m, m.e_rate_old_m_s, m.content_old_m, m.dt_old_s)
+        self._fields = [(m.p0, m.theta0, m.dt0), (m.p1, m.theta1, m.dt1)][2 - m.n_fields:]
+        if m.amplitudes_m.size:
+            self.modal_amplitudes_m = m.amplitudes_m
+            self.elastic_m = np.tensordot(m.amplitudes_m, mode_shapes, axes=1)
+
+    def _accurate(self, dt, e):
         """
         Tell whether Milne's estimate of the BDF2 error in e is within the tolerance.
 
@@ -200,7 +259,7 @@ class Simulation:
         points = self._points
         if points and not math.isclose(points[-1][1], dt, rel_tol=1e-9):
             points.clear()
-        points.append((self.e.copy(), dt))
+        points.append((e.copy(), dt))
         if len(points) > 4:
             points.pop(0)
         tolerance = self.config.solver.time_error_tolerance
@@ -251,86 +310,6 @@ class Simulation:
             self.modal_amplitudes_m = vectors.reshape(op.rank, -1) @ self.elastic_m.ravel()
         return self._modal[1], self._modal[2]
 
-    def _substep(self, phi_deg, p_cyl, speed_rpm, dt):
-        cfg = self.config
-        phi = math.radians(phi_deg)
-        kin = self.crank.state(phi, omega_rad_s(speed_rpm))
-        u_piston = float(kin.piston_speed_m_s)
-        u_liner = -u_piston     # the liner slides at -dx/dt relative to the skirt
-        conrod = float(kin.conrod_angle_rad)
-        temp_c = float(oil_temperature_c(float(kin.x_m), cfg.engine.stroke_m,
-                                         cfg.thermal.liner_temperature_tdc_c,
-                                         cfg.thermal.liner_temperature_bdc_c))
-        mu = float(self.oil.viscosity_pa_s(temp_c))
-        gas = dynamics.gas_force_n(p_cyl, cfg.engine)
-        ext = dynamics.external_force_moment(kin, gas, cfg.engine, cfg.piston)
-        if self._history is None:   # backward Euler on the very first step
-            a0, e_hist, rate_hist = 1.0, self.e.copy(), self.e_rate.copy()
-            r_hist = self.content_m
-        else:   # BDF2 with variable steps, w = dt / dt_before
-            e_old, rate_old, r_old, dt_old = self._history
-            w = dt / dt_old
-            a0 = (1.0 + 2.0 * w) / (1.0 + w)
-            c1, c2 = 1.0 + w, w * w / (1.0 + w)
-            e_hist = (c1 * self.e - c2 * e_old) / a0
-            rate_hist = c1 * self.e_rate - c2 * rate_old
-            r_hist = c1 * self.content_m - c2 * r_old
-        # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
-        modes = self._modes()
-        films = [self.dh_de * (dt / a0)]
-        x_last = [self.e_rate]
-        if modes is not None:
-            films.append(modes[0])
-            x_last.append(self.modal_amplitudes_m)
-        else:
-            modes = (np.zeros((0,) + self.grid.shape), np.zeros(0))
-        g = np.ascontiguousarray(np.concatenate(films))
-        x_last = np.concatenate(x_last)
-        n_x = g.shape[0]
-        mass = np.zeros((n_x, n_x))
-        mass[:2, :2] = self.mass * (a0 / dt)
-        inertia = np.zeros(n_x)
-        inertia[:2] = self.mass @ rate_hist / dt
-        case = newton_kernel.Case(
-            h_base_m=self._film(e_hist, np.zeros(self.grid.shape)), g=g,
-            r_hist_m=np.ascontiguousarray(r_hist), mass_term=mass, inertia=inertia,
-            ext_force_n=float(ext.force_n), ext_moment_nm=float(ext.moment_nm), mu_pa_s=mu,
-            u_liner_m_s=u_liner, contact_shear=self._contact_shear(u_piston),
-            tan_conrod=math.tan(conrod), storage_per_s=1.0 / dt, a0=a0, dt_s=dt,
-            modes=np.ascontiguousarray(modes[0]), compliance_m_per_n=modes[1])
-        # Start from the rates extrapolated linearly, else the last rates, else rest.
-        starts = [x_last, x_last.copy()]
-        starts[1][:2] = 0.0
-        if self._history is not None:
-            extrapolated = x_last.copy()
-            extrapolated[:2] = 2.0 * self.e_rate - self._history[1]
-            starts.insert(0, extrapolated)
-        # The fields extrapolated from the last two sub-steps predict the cavitated sets.
-        fields = self._fields
-        use_guess = len(fields) == 2 and FIELD_GUESS
-        if use_guess:
-            (p0, th0, dt0), (p1, th1, dt1) = fields
-            w = dt / dt1
-            p_guess, th_guess = p1 + w * (p1 - p0), th1 + w * (th1 - th0)
-        else:
-            p_guess = th_guess = case.h_base_m
-        status, x, state, it, converged = newton_kernel.solve_substep(
-            np.array(starts), len(starts) - 2, case, self._skirt, self._settings, self.sets,
-            self.factorizations, p_guess, th_guess, use_guess)
-        h, theta = state.h, state.theta
-        self._fields = (fields + [(state.p, theta, dt)])[-2:]
-        self._history = (self.e.copy(), self.e_rate.copy(), self.content_m, dt)
-        self.e, self.e_rate = e_hist + x[:2] * (dt / a0), x[:2].copy()
-        self.content_m = theta * h
-        if n_x > 2:
-            self.modal_amplitudes_m = x[2:].copy()
-            self.elastic_m = np.tensordot(self.modal_amplitudes_m, modes[0], axes=1)
-        f = state.friction
-        return {'kin': kin, 'mu': mu, 'temp_c': temp_c, 'h': h, 'p': state.p,
-                'theta': theta, 'p_c': state.p_c, 'ext': ext,
-                'friction': (f[0], f[1], f[2], f[3], f[4]), 'iterations': int(it),
-                'converged': bool(converged)}
-
     def _contact_shear(self, u_piston):
         """Boundary shear per contact pressure: -C_f sign(u_piston), opposing the sliding."""
         if u_piston == 0.0:
@@ -349,28 +328,31 @@ class Simulation:
         f_f, _, _, f_h, f_c = s['friction']
         u_p = float(s['kin'].piston_speed_m_s)
         h, p, p_c, theta = s['h'], s['p'], s['p_c'], s['theta']
-        contact_load = g.integrate(p_c)
-        normal_load = g.integrate(p + p_c)
-        stribeck = friction.stribeck_number(s['mu'], u_p, normal_load, g.land_area_m2,
+        contact_load, normal_load, cavitated, h_min, p_max, pc_max = \
+            step_kernels.field_summary(h, p, p_c, theta, g.node_area_m2)
+        # The fields cover one side of the thrust plane: the whole skirt is twice that.
+        contact_load, normal_load = 2.0 * contact_load, 2.0 * normal_load
+        land_area = self._land_area_m2
+        stribeck = friction.stribeck_number(s['mu'], u_p, normal_load, land_area,
                                             self.config.piston.skirt_length_m)
         ext = dynamics.external_force_moment(s['kin'], dynamics.gas_force_n(p_cyl,
                                                                             self.config.engine),
                                              self.config.engine, self.config.piston, f_f)
-        cavitated = g.integrate((theta < 1.0).astype(float)) / g.land_area_m2
         return StepResult(
             cycle=self.cycle, crank_angle_deg=phi, speed_rpm=float(speed_rpm),
             cylinder_pressure_pa=float(p_cyl), piston_speed_m_s=u_p,
             friction_force_n=f_f, hydrodynamic_friction_force_n=f_h,
             contact_friction_force_n=f_c, power_loss_w=-f_f * u_p,
-            moft_m=float(h.min()), max_hydrodynamic_pressure_pa=float(p.max()),
-            max_contact_pressure_pa=float(p_c.max()), contact_load_n=contact_load,
+            moft_m=h_min, max_hydrodynamic_pressure_pa=p_max,
+            max_contact_pressure_pa=pc_max, contact_load_n=contact_load,
             side_force_n=ext.side_force_n, eccentricity_top_m=float(self.e[0]),
             eccentricity_bottom_m=float(self.e[1]),
             tilt_rad=float((self.e[1] - self.e[0]) / self.config.piston.skirt_length_m),
             oil_temperature_c=s['temp_c'], viscosity_pa_s=s['mu'],
             stribeck_number=stribeck,
             friction_coefficient=friction.friction_coefficient(f_f, normal_load),
-            cavitated_area_fraction=cavitated, solver_iterations=int(iterations),
+            cavitated_area_fraction=2.0 * cavitated / land_area,
+            solver_iterations=int(iterations),
             solver_time_s=wall_s, converged=bool(converged),
             axial_position_m=g.axial_position_m, theta_rad=g.theta_rad,
             film_thickness_m=h, hydrodynamic_pressure_pa=p, fill_fraction=theta,

@@ -86,3 +86,28 @@ def shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear_per_pa, wf_force, wf
             f_c += wf_force[i, j] * tau_c
             m_f += wf_moment[i, j] * (tau_h + tau_c)
     return f_h, f_c, m_f
+
+
+@njit(cache=True)
+def field_summary(h, p, p_c, theta, node_area_m2):
+    """
+    One pass over a step's fields for its scalar results.
+
+    Returns (contact load, normal load, cavitated area) over the nodes given
+    (one side of the thrust plane; the caller doubles them) and (min h, max p,
+    max p_c).
+    """
+    contact, normal, cavitated = 0.0, 0.0, 0.0
+    h_min, p_max, pc_max = np.inf, -np.inf, -np.inf
+    n_s, n_c = h.shape
+    for i in range(n_s):
+        for j in range(n_c):
+            a = node_area_m2[i, j]
+            contact += p_c[i, j] * a
+            normal += (p[i, j] + p_c[i, j]) * a
+            if theta[i, j] < 1.0:
+                cavitated += a
+            h_min = min(h_min, h[i, j])
+            p_max = max(p_max, p[i, j])
+            pc_max = max(pc_max, p_c[i, j])
+    return contact, normal, cavitated, h_min, p_max, pc_max
