@@ -203,7 +203,7 @@ class Simulation:
 
     def _loads(self, phi_deg, p_cyl, speed_rpm):
         """
-        Loads and oil of sub-steps at crank angles phi_deg, as substep_kernel.Loads.
+        Return the loads and oil of sub-steps at crank angles phi_deg (substep_kernel.Loads).
 
         Also returns the kinematics, viscosity and oil temperature of the last one.
         (Scalar by scalar: numpy on arrays of one to five values costs more.)
@@ -227,7 +227,7 @@ class Simulation:
         return loads, {'kin': kin, 'mu': mu, 'temp_c': temp_c}
 
     def _motion(self):
-        """The state between sub-steps as a substep_kernel.Motion."""
+        """Return the state between sub-steps as a substep_kernel.Motion."""
         shape = self.grid.shape
         none = np.zeros(shape)
         e_old, rate_old, r_old, dt_old = self._history or (np.zeros(2), np.zeros(2), none, 1.0)
