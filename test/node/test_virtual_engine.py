@@ -98,9 +98,11 @@ def test_one_cycle_at_1_deg_all_samples_right_and_paced(recorder):
     model = CylinderPressureModel(engine_cfg, model_cfg)
     np.testing.assert_allclose([m.fluid_pressure for m in pressure], model.pressure_pa(angles),
                                rtol=1e-12)
-    # paced: 720 deg at 1000 rpm is 0.12 s of engine time, 1.2 s of wall time at 0.1
+    # paced: 720 deg at 1000 rpm is 0.12 s of engine time, 1.2 s of wall time at 0.1.
+    # The engine catches up after a stall (it keeps to its schedule), so a loaded machine
+    # shortens the span; unpaced, the cycle would take about 0.05 s.
     wall_span = recorder.crank[-1][0] - recorder.crank[0][0]
-    assert wall_span >= 0.9 * 0.12 / rate_factor
+    assert wall_span >= 0.5 * 0.12 / rate_factor
 
 
 def test_start_mid_cycle_and_resolution(recorder):
