@@ -1,7 +1,7 @@
 """
 Cost of the Rerun sink per logged step, against the design load of ~1.2 kHz steps.
 
-Logs precomputed StepResults (full fields on the config grid, default 30 x 40) to a
+Logs precomputed StepResults (full fields on the configured grid) to a
 temporary .rrd or to serve mode, for several batch sizes, and prints JSON with the
 numbers and the command line that produced them.
 Usage: python benchmarks/bench_rerun.py [--steps 1440] [--mode save|serve] [--batch 1 12 72]
