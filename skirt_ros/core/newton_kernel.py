@@ -61,9 +61,16 @@ def _loads(p, p_c, case, skirt):
     force, moment = pressure_loads(p, p_c, skirt.w_force, skirt.w_moment)
     n_modes = case.modes.shape[0]
     modal = np.zeros(n_modes)
-    for k in range(n_modes):
-        modal[k] = np.sum(case.modes[k] * (p + p_c) * skirt.node_area_m2)
+    if n_modes:
+        modal = _modal_weights(case, skirt) @ (p + p_c).ravel()
     return force, moment, modal
+
+
+@njit(cache=True)
+def _modal_weights(case, skirt):
+    """Mode shapes times node areas (n_modes, nodes): V^T F = weights @ pressure."""
+    n_modes = case.modes.shape[0]
+    return (case.modes * skirt.node_area_m2).reshape(n_modes, -1)
 
 
 @njit(cache=True)
@@ -104,11 +111,12 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
     jac = case.mass_term.copy()
     jac[:2] -= load_derivatives(dp, dpc_dh, g, skirt.w_force, skirt.w_moment)
     n_modes = case.modes.shape[0]
-    for k in range(n_modes):
-        for j in range(x.shape[0]):
-            jac[2 + k, j] = -np.sum(case.modes[k] * (dp[j] + dpc_dh * g[j])
-                                    * skirt.node_area_m2)
-        jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
+    if n_modes:
+        n_x = x.shape[0]
+        d_total = (dp + dpc_dh * g).reshape(n_x, -1)
+        jac[2:, :] = -(_modal_weights(case, skirt) @ d_total.T)
+        for k in range(n_modes):
+            jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
     ok = status == OK and np.all(np.isfinite(res)) and np.all(np.isfinite(res_lagged))
     return State(ok, x, h, p, theta, p_c, fric, force, moment, modal, res_lagged, jac, z,
                  scales, solved)
