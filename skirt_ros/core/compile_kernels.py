@@ -13,18 +13,18 @@ from skirt_ros.core.config import SimConfig
 from skirt_ros.core.simulation import Simulation
 
 
-def load_kernels(contact_models=('zhu_cheng', 'general')):
+def load_kernels():
     """
-    Run two coarse steps per contact model, so every kernel is compiled or loaded.
+    Run two coarse steps, so every kernel is compiled or loaded from the cache.
 
-    Returns the seconds it took: about 1 s from the cache, minutes without it.
+    Both contact models pass the same argument types (a model code and arrays),
+    so one run compiles the kernels for both. Returns the seconds it took:
+    about 1 s from the cache, minutes without it.
     """
     t0 = time.perf_counter()
-    for model in contact_models:
-        sim = Simulation(SimConfig.from_flat({'grid.n_axial': 6, 'grid.n_circumferential': 4,
-                                              'contact.model': model}))
-        sim.step(0.0, 1e5, 1000.0)
-        sim.step(5.0, 1e5, 1000.0)
+    sim = Simulation(SimConfig.from_flat({'grid.n_axial': 6, 'grid.n_circumferential': 4}))
+    sim.step(0.0, 1e5, 1000.0)
+    sim.step(5.0, 1e5, 1000.0)
     return time.perf_counter() - t0
 
 

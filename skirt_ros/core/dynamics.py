@@ -67,17 +67,13 @@ def gas_force_n(cylinder_pressure_pa, engine_cfg):
 def external_force_moment(kinematics_at_phi, gas_force_n, engine_cfg, piston_cfg,
                           friction_force_n=0.0):
     """
-    Return ExternalLoad(F, M, side force) at one crank angle (or arrays of them).
+    Return ExternalLoad(F, M, side force) at one crank angle.
 
     side_force_n is the con-rod's lateral push on the piston, F + F_f tan(Phi), positive
     towards thrust; pass the step's friction force to include its share.
     """
-    accel = kinematics_at_phi.piston_acceleration_m_s2
-    if np.ndim(accel) == 0:     # one crank angle: math is cheaper than numpy
-        accel, tan_phi = float(accel), math.tan(float(kinematics_at_phi.conrod_angle_rad))
-    else:
-        accel = np.asarray(accel, dtype=float)
-        tan_phi = np.tan(np.asarray(kinematics_at_phi.conrod_angle_rad, dtype=float))
+    accel = float(kinematics_at_phi.piston_acceleration_m_s2)
+    tan_phi = math.tan(float(kinematics_at_phi.conrod_angle_rad))
     m_p, m_a = piston_cfg.mass_kg, piston_cfg.pin_mass_kg
     c_p, c_g = engine_cfg.pin_offset_m, engine_cfg.cg_offset_m
     force = (gas_force_n - (m_p + m_a) * accel) * tan_phi

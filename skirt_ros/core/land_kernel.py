@@ -26,8 +26,6 @@ SINGULAR = 1
 # Complementarity tolerance of the active set (reynolds.ActiveSet's default).
 SET_TOLERANCE = 1e-9
 MAX_SET_ITERATIONS = 200
-# Factorisations done so far (all lands), for benchmarks.
-FACTORIZATIONS = [0]
 
 
 # Bandwidths with a compiled version of their own (inner loops of constant length, about
@@ -443,22 +441,14 @@ def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx)
     Returns (status, p, theta, dp, (z, p_scale, solved sets)).
     """
     n_lands, n_s, n_c = cav.shape
-    if guess is None:
+    use = guess is not None
+    if not use:     # placeholders of the right types
         n_x = g.shape[0]
-        guess, dx, use = _NO_GUESS.get((n_lands, n_x, n_s, n_c)), np.zeros(n_x), False
-        if guess is None:
-            guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
-            _NO_GUESS[(n_lands, n_x, n_s, n_c)] = guess
-    else:
-        use = True
-    status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
+        guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
+        dx = np.zeros(n_x)
+    status, p, theta, dp, z, scales, solved, _ = _solve_lands(
         h, g, r_hist, float(mu), float(u), float(s), float(a0), float(ds), float(dc),
         dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float))
-    FACTORIZATIONS[0] += n_factor
     if status != OK:
         return status, None, None, None, None
     return OK, p, theta, dp, (z, scales, solved)
-
-
-# Placeholder guesses by shape, so a call without a guess passes arrays of the right type.
-_NO_GUESS = {}

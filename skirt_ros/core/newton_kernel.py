@@ -7,7 +7,7 @@ the Jacobian of eq. 1 and of the modal balance. A damped Newton with a trust
 region and backtracking settles x; a step whose superposed fields keep the
 cavitated sets and already settle the balance is taken without another land
 solve (`solver.superposition_steps`). In Python this loop cost more than its
-arithmetic, so all of it runs here; `Simulation._substep` only prepares it.
+arithmetic, so all of it runs here; substep_kernel calls it once per sub-step.
 """
 
 from collections import namedtuple
@@ -105,8 +105,6 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
     fric = friction(p, theta, h, p_c, case.mu_pa_s, case.u_liner_m_s, case.contact_shear,
                     case.tan_conrod, skirt)
     force, moment, modal = _loads(p, p_c, case, skirt)
-    res = _residual(x, force, moment, modal, fric, case) if status == OK else \
-        np.full(x.shape[0], np.inf)
     res_lagged = _residual(x, force, moment, modal, fric_lagged, case)
     jac = case.mass_term.copy()
     jac[:2] -= load_derivatives(dp, dpc_dh, g, skirt.w_force, skirt.w_moment)
@@ -117,7 +115,8 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
         jac[2:, :] = -(_modal_weights(case, skirt) @ d_total.T)
         for k in range(n_modes):
             jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
-    ok = status == OK and np.all(np.isfinite(res)) and np.all(np.isfinite(res_lagged))
+    # The trial's own friction enters the next iteration's residual: it must be finite too.
+    ok = status == OK and np.all(np.isfinite(res_lagged)) and np.all(np.isfinite(fric))
     return State(ok, x, h, p, theta, p_c, fric, force, moment, modal, res_lagged, jac, z,
                  scales, solved)
 

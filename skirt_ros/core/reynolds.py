@@ -330,11 +330,6 @@ class SetSystem:
             b -= pr.storage_per_s * pr.a0 * grid.area * g_m * self.active
         return np.where(pr.free, b, 0.0)
 
-    def superposed_fields(self, z, d_x):
-        """Fields after the unknowns move by d_x, from z = (solution, d solution / d x_j...)."""
-        with np.errstate(over='ignore', invalid='ignore'):
-            return self.fields(z[0] + np.tensordot(d_x, z[1:], axes=1))
-
     def fields(self, z):
         """Gauge pressure [Pa] and fill fraction from the unknowns."""
         pr = self.problem

@@ -189,7 +189,7 @@ class Simulation:
         modes = self._modes()
         if modes is None:
             modes = (np.zeros((0,) + self.grid.shape), np.zeros(0))
-        after, state, e_path, iterations, converged, _ = substep_kernel.advance(
+        after, state, e_path, iterations, converged = substep_kernel.advance(
             self._motion(), loads, dt, self.mass, self._h_rigid_m, self.dh_de,
             np.ascontiguousarray(modes[0]), modes[1], self._skirt, self._settings, self.sets,
             self.factorizations)

@@ -38,7 +38,7 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
     h_rigid_m: clearance plus barrel profile; dh_de (2, ...): film per unit e_t,
     e_b; modes, compliance: the elastic modes (none for a rigid skirt).
     Returns (motion after, last state, e after each sub-step, iterations,
-    converged, held): held counts the sub-steps whose lands could not be solved.
+    converged); a sub-step whose lands could not be solved is not converged.
     """
     n_sub = loads.mu_pa_s.shape[0]
     n_modes = modes.shape[0]
@@ -51,7 +51,7 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
     p0, th0, dt0, p1, th1, dt1 = (motion.p0, motion.theta0, motion.dt0, motion.p1,
                                   motion.theta1, motion.dt1)
     e_path = np.zeros((n_sub, 2))
-    iterations, converged, held = 0, True, 0
+    iterations, converged = 0, True
     for k in range(n_sub):
         if has_history:     # BDF2 with variable steps, w = dt / dt_before
             w = dt / dt_old
@@ -93,10 +93,8 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
             p_guess, th_guess = p1 + w2 * (p1 - p0), th1 + w2 * (th1 - th0)
         else:
             p_guess, th_guess = h_base, h_base
-        status, x, state, it, ok = solve_substep(starts, n_starts - 2, case, skirt, settings,
-                                                 sets, counters, p_guess, th_guess,
-                                                 n_fields == 2)
-        held += 1 if status != 0 else 0
+        _, x, state, it, ok = solve_substep(starts, n_starts - 2, case, skirt, settings, sets,
+                                            counters, p_guess, th_guess, n_fields == 2)
         iterations += it
         converged = converged and ok
         e_old, rate_old, r_old, dt_old, has_history = e, rate, content, dt, True
@@ -110,4 +108,4 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
         e_path[k] = e
     after = Motion(e, rate, content, amp, has_history, e_old, rate_old, r_old, dt_old,
                    n_fields, p0, th0, dt0, p1, th1, dt1)
-    return after, state, e_path, iterations, converged, held
+    return after, state, e_path, iterations, converged
