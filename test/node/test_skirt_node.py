@@ -58,6 +58,14 @@ def start(module, log_path, *params):
                             stderr=subprocess.STDOUT, text=True)
 
 
+def run_engine(*params):
+    """Run the virtual engine to its end; it starts once the node and the probe listen."""
+    engine = subprocess.run(
+        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_subscribers:=2'),
+        env=os.environ.copy(), capture_output=True, text=True, timeout=60)
+    assert engine.returncode == 0, engine.stderr
+
+
 def sim_config(*params):
     return load_sim_config(CONFIG, [p.replace(':=', '=') for p in params])
 
@@ -168,11 +176,7 @@ def live(probe, tmp_path_factory):
     node = start('skirt_ros.skirt_node', out / 'node.log', *params)
     try:
         probe.wait_for_node_inputs(node)
-        engine = subprocess.run(
-            ros_cmd('skirt_ros.virtual_engine', 'cycles:=1', 'rate_factor:=0.1',
-                    'wait_for_subscribers:=2'),
-            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
-        assert engine.returncode == 0, engine.stderr
+        run_engine('cycles:=1', 'rate_factor:=0.1')
         assert probe.wait(lambda: len(probe.states) >= 145 and probe.cycles, 120, node), \
             f'{len(probe.states)} states'
         n_diag = len(probe.diags)
@@ -427,16 +431,14 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
 def test_solver_behind_skips_whole_cycles_and_always_advances_one_step(probe, tmp_path):
     probe.states.clear()
     probe.diags.clear()
-    # 20 sub-steps in every step make the solver slower than the inputs.
+    # 60 sub-steps in every step make the solver (5.9 ms per step) several times slower
+    # than the inputs (1.7 ms per step); 20 sub-steps (2.1 ms) were too close, and the test
+    # failed once in a full run.
     node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID, 'step_queue_size:=10',
-                 'solver.substeps:=20', 'solver.firing_substeps:=20')
+                 'solver.substeps:=60', 'solver.firing_substeps:=60')
     try:
         probe.wait_for_node_inputs(node)
-        engine = subprocess.run(
-            ros_cmd('skirt_ros.virtual_engine', 'cycles:=4', 'rate_factor:=0.5',
-                    'wait_for_subscribers:=2'),
-            env=os.environ.copy(), capture_output=True, text=True, timeout=60)
-        assert engine.returncode == 0, engine.stderr
+        run_engine('cycles:=4', 'rate_factor:=0.5')
         # inputs took 0.96 s: far less than the solver needs for 577 steps
 
         def drained():
