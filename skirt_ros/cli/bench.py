@@ -13,6 +13,7 @@ import sys
 import time
 
 from skirt_ros.cli.sim import add_config_arguments, load_case, make_simulation
+from skirt_ros.core import newton_kernel
 
 
 def add_arguments(parser):
@@ -45,6 +46,11 @@ def _timed_cycles(sim, config, pressure, cycles, on_step=None):
     return time.perf_counter() - t0, cycles * n
 
 
+def _per_step(sim, counter, steps, walls):
+    """Mean of one of the stepper's work counters per timed step."""
+    return float(sim.solver_counts[counter]) / (steps * len(walls))
+
+
 def run(args):
     """Run `skirt bench`; print JSON figures and the command that produced them."""
     from threadpoolctl import threadpool_limits
@@ -62,6 +68,7 @@ def run(args):
             sink = RerunSink.temporary_file()
             on_step = sink.log_step
         walls = []
+        sim.solver_counts[:] = 0
         for _ in range(args.cycles):
             wall_s, steps = _timed_cycles(sim, config, pressure, 1, on_step)
             walls.append(wall_s)
@@ -84,6 +91,10 @@ def run(args):
         'ms_per_step_min': 1e3 * min(walls) / steps,
         'ms_per_step_max': 1e3 * max(walls) / steps,
         'real_time_factor': steps * step_engine_s / wall_s,
+        # Work per step, which does not drift with the machine's speed as the times do.
+        'substeps_per_step': _per_step(sim, newton_kernel.SUBSTEPS, steps, walls),
+        'land_solves_per_step': _per_step(sim, newton_kernel.LAND_SOLVES, steps, walls),
+        'factorizations_per_step': _per_step(sim, newton_kernel.FACTORIZATIONS, steps, walls),
         'blas_threads': 1,
     }
     text = json.dumps(figures, indent=1)

@@ -42,9 +42,20 @@ class KinematicState:
     conrod_angular_acceleration_rad_s2: np.ndarray
 
 
-def _as_float(value):
-    """Return a float as a numpy scalar (cheaper than a 0-d array), else an array."""
-    return np.float64(value) if isinstance(value, float) else np.asarray(value, dtype=float)
+_MATH = (math.sin, math.cos, math.tan, math.asin)
+_NUMPY = (np.sin, np.cos, np.tan, np.arcsin)
+
+
+def _functions(value):
+    """
+    Return (value, (sin, cos, tan, arcsin)) for one float or many crank angles.
+
+    A float gets math's functions (the stepper's case: several times cheaper than
+    numpy on a scalar), anything else an array and numpy's.
+    """
+    if isinstance(value, float):
+        return value, _MATH
+    return np.asarray(value, dtype=float), _NUMPY
 
 
 class SliderCrank:
@@ -69,9 +80,9 @@ class SliderCrank:
 
     def conrod_angle_rad(self, crank_angle_rad):
         """Con-rod angle Phi, sin(Phi) = (r sin(phi) + C_p) / l."""
-        phi = _as_float(crank_angle_rad)
-        return np.arcsin((self.crank_radius_m * np.sin(phi) + self.pin_offset_m) /
-                         self.conrod_length_m)
+        phi, (sin, _, _, arcsin) = _functions(crank_angle_rad)
+        return arcsin((self.crank_radius_m * sin(phi) + self.pin_offset_m) /
+                      self.conrod_length_m)
 
     def x_m(self, crank_angle_rad):
         """Piston displacement below its top dead position [m], positive down the bore."""
@@ -82,14 +93,14 @@ class SliderCrank:
 
     def state(self, crank_angle_rad, omega_rad_s):
         """Return the KinematicState at crank angle(s) [rad] and angular speed [rad/s]."""
-        phi = _as_float(crank_angle_rad)
+        phi, (sin, cos, tan, _) = _functions(crank_angle_rad)
         r, rod = self.crank_radius_m, self.conrod_length_m
-        sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+        sin_phi, cos_phi = sin(phi), cos(phi)
         big_phi = self.conrod_angle_rad(phi)
-        cos_big, tan_big = np.cos(big_phi), np.tan(big_phi)
+        cos_big, tan_big = cos(big_phi), tan(big_phi)
         # l cos(Phi) dPhi/dphi = r cos(phi)
         dbig = r * cos_phi / (rod * cos_big)
-        d2big = (-r * sin_phi + rod * np.sin(big_phi) * dbig ** 2) / (rod * cos_big)
+        d2big = (-r * sin_phi + rod * sin(big_phi) * dbig ** 2) / (rod * cos_big)
         dx = r * sin_phi + r * cos_phi * tan_big
         d2x = r * cos_phi - r * sin_phi * tan_big + r * cos_phi * dbig / cos_big ** 2
         x = self._x_top_m - r * cos_phi - rod * cos_big

@@ -85,6 +85,7 @@ def _band_factor(ab, width):
     LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw].
 
     bw = len(width): a tuple makes it a compile-time constant, an array does not.
+    The diagonal is left holding 1 / U[m, m], so that _band_solve multiplies.
     """
     bw = len(width)
     n = ab.shape[0]
@@ -95,6 +96,7 @@ def _band_factor(ab, width):
         if piv == 0.0 or not np.isfinite(piv):
             return False
         inv = 1.0 / piv
+        flat[k * w + bw] = inv
         top = k * w + bw + 1
         lim = bw if k < n - bw else n - 1 - k
         for d in range(1, lim + 1):
@@ -112,31 +114,33 @@ def _band_factor(ab, width):
 
 @njit(cache=True, fastmath=True)
 def _band_solve(ab, width, b):
-    """Solve L U x = b in place with the factors of _band_factor."""
+    """
+    Solve L U x = b in place with the factors of _band_factor.
+
+    Column by column (each solved unknown updates the next bw): the chain from one
+    unknown to the next is then one multiply-add, not a dot product and a division.
+    """
     bw = len(width)
     n = ab.shape[0]
     w = 2 * bw + 1
     flat = ab.reshape(n * w)
     for i in range(n):
-        acc = 0.0
-        base = i * w
-        if i >= bw:     # a full row of L: a loop of constant length
-            for t in range(bw):
-                acc += flat[base + t] * b[i - bw + t]
+        b_i = b[i]
+        if i < n - bw:  # a full column of L: a loop of constant length
+            for d in range(1, bw + 1):
+                b[i + d] -= flat[(i + d) * w + bw - d] * b_i
         else:
-            for j in range(i):
-                acc += flat[base + bw - i + j] * b[j]
-        b[i] -= acc
+            for d in range(1, n - i):
+                b[i + d] -= flat[(i + d) * w + bw - d] * b_i
     for i in range(n - 1, -1, -1):
-        acc = 0.0
-        base = i * w + bw + 1
-        if i < n - bw:
-            for t in range(bw):
-                acc += flat[base + t] * b[i + 1 + t]
+        x_i = b[i] * flat[i * w + bw]
+        b[i] = x_i
+        if i >= bw:
+            for d in range(1, bw + 1):
+                b[i - d] -= flat[(i - d) * w + bw + d] * x_i
         else:
-            for t in range(n - 1 - i):
-                acc += flat[base + t] * b[i + 1 + t]
-        b[i] = (b[i] - acc) / flat[i * w + bw]
+            for d in range(1, i + 1):
+                b[i - d] -= flat[(i - d) * w + bw + d] * x_i
 
 
 @njit(cache=True)
@@ -155,7 +159,8 @@ def _update_set(free, cav, p, theta, seen, n_seen):
     Switch the nodes that violate p >= 0 or theta <= 1 (block pivot); return the count.
 
     When the block-switched set was seen before (a cycle), only the worst
-    violator of each kind switches (Murty). seen holds the block-switched sets.
+    violator of each kind switches (Murty). seen holds the block-switched sets
+    (the first n_seen[0]); it is returned, grown when full.
     """
     n_s, n_c = free.shape
     p_max = 1.0
@@ -181,7 +186,7 @@ def _update_set(free, cav, p, theta, seen, n_seen):
                 if worst_act < 0 or theta[i, j] > best_act:
                     worst_act, best_act = m, theta[i, j]
     if count == 0:
-        return 0, n_seen
+        return 0, seen
     repeated = False
     for k in range(n_seen[0]):
         same = True
@@ -195,9 +200,12 @@ def _update_set(free, cav, p, theta, seen, n_seen):
         if same:
             repeated = True
             break
-    if n_seen[0] < seen.shape[0]:
-        seen[n_seen[0]] = new
-        n_seen[0] += 1
+    if n_seen[0] == seen.shape[0]:
+        grown = np.empty((2 * seen.shape[0], n_s, n_c), dtype=np.bool_)
+        grown[:n_seen[0]] = seen
+        seen = grown
+    seen[n_seen[0]] = new
+    n_seen[0] += 1
     if repeated:
         new[:, :] = cav
         if worst_cav >= 0:
@@ -205,7 +213,7 @@ def _update_set(free, cav, p, theta, seen, n_seen):
         if worst_act >= 0:
             new[worst_act // n_c, worst_act % n_c] = False
     cav[:, :] = new
-    return count, n_seen
+    return count, seen
 
 
 @njit(cache=True)
@@ -257,7 +265,7 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
     flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / (n_s * n_c)
     p_scale = flux_scale / (sum_g / ((n_s - 1) * n_c)) if flux_scale > 0 else 1.0
     # Set guess: the guess's fields moved by dx, if the guess was solved on this set.
-    seen = np.empty((MAX_SET_ITERATIONS + 2, n_s, n_c), dtype=np.bool_)   # first n_seen used
+    seen = np.empty((4, n_s, n_c), dtype=np.bool_)   # the first n_seen[0] are used
     n_seen = np.zeros(1, dtype=np.int64)
     for i in range(n_s):
         for j in range(n_c):
@@ -274,7 +282,7 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
                 zg += dx[k] * guess_z[k + 1]
             _fields(zg, free & ~guess_cav, guess_cav, guess_scale, p, theta)
             if np.all(np.isfinite(p)) and np.all(np.isfinite(theta)):
-                _update_set(free, cav, p, theta, seen, n_seen)
+                seen = _update_set(free, cav, p, theta, seen, n_seen)[1]
                 n_seen[0] = 0
     nf_c = j1 - j0
     n = (n_s - 2) * nf_c
@@ -297,7 +305,7 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
         _solve(ab, nf_c, rhs)
         _scatter(rhs, z0, j0, j1)
         _fields(z0, active, solved, p_scale, p, theta)
-        count, n_seen = _update_set(free, cav, p, theta, seen, n_seen)
+        count, seen = _update_set(free, cav, p, theta, seen, n_seen)
         if count == 0:
             break
     z_out[0] = z0

@@ -41,6 +41,11 @@ State = namedtuple('State', [
     'ok', 'x', 'h', 'p', 'theta', 'p_c', 'friction', 'force', 'moment', 'modal', 'residual',
     'jacobian', 'z', 'scales', 'solved'])
 
+# Entries of the counters array the stepper keeps (Simulation.solver_counts).
+FACTORIZATIONS = 0     # band LU factorisations (both lands)
+LAND_SOLVES = 1        # exact solves of both lands
+SUBSTEPS = 2           # sub-steps
+
 # Status of solve_substep.
 SOLVED = 0
 HELD = 1
@@ -100,7 +105,8 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
         h, g, case.r_hist_m, case.mu_pa_s, case.u_liner_m_s, case.storage_per_s, case.a0,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
         use_guess, guess.z, guess.scales, guess.solved, dx)
-    counters[0] += n_factor
+    counters[FACTORIZATIONS] += n_factor
+    counters[LAND_SOLVES] += 1
     p_c, dpc_dh = _contact(h, skirt)
     fric = friction(p, theta, h, p_c, case.mu_pa_s, case.u_liner_m_s, case.contact_shear,
                     case.tan_conrod, skirt)
@@ -188,24 +194,41 @@ def _predicted(state, x, case, skirt, settings):
     p = np.zeros(h.shape)
     theta = np.ones(h.shape)
     d_x = x - state.x
+    n_x = d_x.shape[0]
     tol = settings.switch_tolerance
     ok = True
     for k in range(n_lands):
-        free, cav = skirt.land_free[k], state.solved[k]
-        z_l = state.z[k, 0].copy()
-        for j in range(d_x.shape[0]):
-            z_l += d_x[j] * state.z[k, j + 1]
-        p_l = np.where(free & ~cav, z_l * state.scales[k], 0.0)
-        # A cavitated node keeps its oil content while the gap changes.
-        th_l = np.where(cav, z_l * state.h[:, k * n_c:(k + 1) * n_c]
-                        / h[:, k * n_c:(k + 1) * n_c], 1.0)
-        # Switches below the tolerance are projected onto p >= 0, fill <= 1.
-        p_tol = tol * max(np.max(np.abs(p_l)), 1.0)
-        if np.any(free & ~cav & (p_l < -p_tol)) or np.any(cav & (th_l > 1.0 + tol)):
-            ok = False
-        p[:, k * n_c:(k + 1) * n_c] = np.maximum(p_l, 0.0)
-        theta[:, k * n_c:(k + 1) * n_c] = np.minimum(th_l, 1.0)
-    ok = ok and np.all(np.isfinite(p)) and np.all(h > 0.0)
+        free, cav, z, scale = skirt.land_free[k], state.solved[k], state.z[k], state.scales[k]
+        # Pass 1: the land's largest predicted |p| sets the switch tolerance.
+        p_abs = 1.0
+        for i in range(n_s):
+            for j in range(n_c):
+                if free[i, j] and not cav[i, j]:
+                    z_ij = z[0, i, j]
+                    for m in range(n_x):
+                        z_ij += d_x[m] * z[m + 1, i, j]
+                    p[i, k * n_c + j] = z_ij * scale
+                    p_abs = max(p_abs, abs(z_ij * scale))
+                    ok = ok and np.isfinite(z_ij)
+        p_tol = tol * p_abs
+        # Pass 2: switches below the tolerance are projected onto p >= 0, fill <= 1; a
+        # cavitated node keeps its oil content while the gap changes.
+        for i in range(n_s):
+            for j in range(n_c):
+                jj = k * n_c + j
+                if cav[i, j]:
+                    z_ij = z[0, i, j]
+                    for m in range(n_x):
+                        z_ij += d_x[m] * z[m + 1, i, j]
+                    th = z_ij * state.h[i, jj] / h[i, jj]
+                    if th > 1.0 + tol:
+                        ok = False
+                    theta[i, jj] = min(th, 1.0)
+                elif free[i, j]:
+                    if p[i, jj] < -p_tol:
+                        ok = False
+                    p[i, jj] = max(p[i, jj], 0.0)
+    ok = ok and np.all(np.isfinite(theta)) and np.all(h > 0.0)
     p_c, _ = _contact(h, skirt)
     fric = friction(p, theta, h, p_c, case.mu_pa_s, case.u_liner_m_s, case.contact_shear,
                     case.tan_conrod, skirt)

@@ -85,8 +85,9 @@ class Simulation:
             max_iterations=solver.max_iterations,
             switch_tolerance=10.0 * solver.pressure_tolerance,
             superposition_steps=solver.superposition_steps)
-        # Band factorisations done so far (both lands), for benchmarks.
-        self.factorizations = np.zeros(1, dtype=np.int64)
+        # Work done so far, for benchmarks: band factorisations, exact land solves and
+        # sub-steps (indices newton_kernel.FACTORIZATIONS, LAND_SOLVES, SUBSTEPS).
+        self.solver_counts = np.zeros(3, dtype=np.int64)
         self.reset()
 
     # ----------------------------------------------------------------- run-time settings
@@ -192,7 +193,7 @@ class Simulation:
         after, state, e_path, iterations, converged = substep_kernel.advance(
             self._motion(), loads, dt, self.mass, self._h_rigid_m, self.dh_de,
             np.ascontiguousarray(modes[0]), modes[1], self._skirt, self._settings, self.sets,
-            self.factorizations)
+            self.solver_counts)
         self._set_motion(after, modes[0])
         for e in e_path:
             converged = self._accurate(dt, e) and converged

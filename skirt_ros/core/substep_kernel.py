@@ -14,7 +14,7 @@ from collections import namedtuple
 from numba import njit
 import numpy as np
 
-from skirt_ros.core.newton_kernel import Case, solve_substep
+from skirt_ros.core.newton_kernel import Case, solve_substep, SUBSTEPS
 
 # The stepper's state between sub-steps. history: (e, e_rate, oil content, dt) of
 # the sub-step before (has_history False before the first); the last two sub-steps'
@@ -96,6 +96,7 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
         _, x, state, it, ok = solve_substep(starts, n_starts - 2, case, skirt, settings, sets,
                                             counters, p_guess, th_guess, n_fields == 2)
         iterations += it
+        counters[SUBSTEPS] += 1
         converged = converged and ok
         e_old, rate_old, r_old, dt_old, has_history = e, rate, content, dt, True
         e = e_hist + x[:2] * (dt / a0)
