@@ -18,7 +18,8 @@ from skirt_ros.io.config_file import parse_override
 # Parameters of the skirt_solver node that are not simulation settings.
 SOLVER_NODE_PARAMETERS = (
     Parameter('film_every_n_steps', 1, int, 1, 100000, low_inclusive=True,
-              description='publish /skirt/film every n solver steps',
+              description='publish /skirt/film (and log the film fields to Rerun) every n '
+                          'solver steps',
               runtime_changeable=True),
     Parameter('pressure_timeout_s', 0.1, float, 0.0, 60.0, unit='s',
               description='longest wait of a step for its cylinder pressure (crank-stream '

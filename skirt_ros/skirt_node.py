@@ -115,7 +115,8 @@ class SkirtSolverNode(Node):
             return None
         from skirt_ros.io.rerun_sink import RerunSink
         try:
-            return RerunSink.from_mode(mode, target, announce=self.get_logger().info)
+            return RerunSink.from_mode(mode, target, announce=self.get_logger().info,
+                                       film_every_n_steps=self.film_every_n_steps)
         except (OSError, ValueError, RuntimeError) as err:
             raise ConfigError(f'rerun = {mode}: {err}') from None
 
@@ -240,6 +241,8 @@ class SkirtSolverNode(Node):
     def _apply(self, changes):
         if 'film_every_n_steps' in changes:
             self.film_every_n_steps = changes['film_every_n_steps']
+            if self.rerun is not None:
+                self.rerun.film_every_n_steps = self.film_every_n_steps
         oil_keys = [k for k in changes if k.startswith('oil.')]
         if oil_keys:
             values = {p.key: self.get_parameter(p.key).value for p in PARAMETERS

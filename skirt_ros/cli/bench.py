@@ -12,7 +12,8 @@ import statistics
 import sys
 import time
 
-from skirt_ros.cli.sim import add_config_arguments, load_case, make_simulation
+from skirt_ros.cli.sim import add_config_arguments, add_film_every_argument, load_case
+from skirt_ros.cli.sim import make_simulation
 from skirt_ros.core import newton_kernel
 
 
@@ -27,6 +28,7 @@ def add_arguments(parser):
     parser.add_argument('--json', metavar='PATH', help='also write the figures to PATH')
     parser.add_argument('--rerun', choices=('off', 'save'), default='off',
                         help='time with the Rerun sink saving to a temporary .rrd')
+    add_film_every_argument(parser, 'with --rerun save: the film fields')
 
 
 def _timed_cycles(sim, config, pressure, cycles, on_step=None):
@@ -65,7 +67,7 @@ def run(args):
         on_step = None
         if args.rerun == 'save':
             from skirt_ros.io.rerun_sink import RerunSink
-            sink = RerunSink.temporary_file()
+            sink = RerunSink.temporary_file(film_every_n_steps=args.film_every_n_steps)
             on_step = sink.log_step
         walls = []
         sim.solver_counts[:] = 0
@@ -83,6 +85,7 @@ def run(args):
         'step_deg': config.solver.step_deg,
         'speed_rpm': config.engine.speed_rpm,
         'rerun': args.rerun,
+        'film_every_n_steps': args.film_every_n_steps,
         'steps_per_cycle': steps,
         'cycles_timed': len(walls),
         'wall_s_per_cycle': walls,

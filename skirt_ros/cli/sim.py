@@ -1,5 +1,6 @@
 """Run the skirt solver over whole engine cycles, without ROS, and report per cycle."""
 
+import argparse
 import json
 import sys
 
@@ -89,8 +90,20 @@ def add_arguments(parser):
                         '(or rosbag2 directory) instead of the pressure model')
     parser.add_argument('--mcap', metavar='OUT.mcap',
                         help='with --input: write the topics the live node would publish')
-    parser.add_argument('--film-every-n-steps', type=int, default=1,
-                        help='with --mcap: FilmField every n steps')
+    add_film_every_argument(parser, 'FilmField in --mcap and the film fields in --rerun')
+
+
+def add_film_every_argument(parser, what):
+    """Add --film-every-n-steps (the node's film_every_n_steps), which thins `what`."""
+    parser.add_argument('--film-every-n-steps', type=_positive_int, default=1, metavar='N',
+                        help=f'{what} every N steps (the scalars stay at every step)')
+
+
+def _positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text!r}: must be an integer >= 1')
+    return value
 
 
 class Progress:
@@ -132,7 +145,8 @@ def run(args):
     if args.rerun != 'off':
         from skirt_ros.io.rerun_sink import RerunSink
         try:
-            sink = RerunSink.from_mode(args.rerun, args.rerun_target)
+            sink = RerunSink.from_mode(args.rerun, args.rerun_target,
+                                       film_every_n_steps=args.film_every_n_steps)
         except (ValueError, OSError) as err:
             print(f'skirt sim: --rerun {args.rerun}: {err}', file=sys.stderr)
             return 2

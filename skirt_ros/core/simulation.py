@@ -88,6 +88,7 @@ class Simulation:
         # Work done so far, for benchmarks: band factorisations, exact land solves and
         # sub-steps (indices newton_kernel.FACTORIZATIONS, LAND_SOLVES, SUBSTEPS).
         self.solver_counts = np.zeros(3, dtype=np.int64)
+        self._no_modes = (np.zeros((0,) + g.shape), np.zeros(0))   # rigid: no elastic modes
         self.reset()
 
     # ----------------------------------------------------------------- run-time settings
@@ -183,22 +184,23 @@ class Simulation:
     def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub):
         """Advance d_phi from prev_deg in n_sub sub-steps; return (last state, iterations, ok)."""
         dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
-        k = np.arange(1, n_sub + 1)
-        phi_deg = (prev_deg + d_phi * k / n_sub) % 720.0
+        fractions = [k / n_sub for k in range(1, n_sub + 1)]
+        phi_deg = [(prev_deg + d_phi * f) % 720.0 for f in fractions]
         # Sub-steps see the cylinder pressure interpolated between the two samples.
-        loads, last = self._loads(phi_deg, p_prev + (p_cyl - p_prev) * k / n_sub, speed_rpm)
+        loads, last = self._loads(phi_deg, [p_prev + (p_cyl - p_prev) * f for f in fractions],
+                                  speed_rpm)
         modes = self._modes()
         if modes is None:
-            modes = (np.zeros((0,) + self.grid.shape), np.zeros(0))
-        after, state, e_path, iterations, converged = substep_kernel.advance(
+            modes = self._no_modes
+        after, fields, e_path, iterations, converged = substep_kernel.advance(
             self._motion(), loads, dt, self.mass, self._h_rigid_m, self.dh_de,
             np.ascontiguousarray(modes[0]), modes[1], self._skirt, self._settings, self.sets,
             self.solver_counts)
         self._set_motion(after, modes[0])
         for e in e_path:
             converged = self._accurate(dt, e) and converged
-        f = state.friction
-        last.update({'h': state.h, 'p': state.p, 'theta': state.theta, 'p_c': state.p_c,
+        h, p, theta, p_c, f = fields
+        last.update({'h': h, 'p': p, 'theta': theta, 'p_c': p_c,
                      'friction': (f[0], f[1], f[2], f[3], f[4])})
         return last, int(iterations), bool(converged)
 
@@ -206,13 +208,14 @@ class Simulation:
         """
         Return the loads and oil of sub-steps at crank angles phi_deg (substep_kernel.Loads).
 
+        phi_deg, p_cyl: lists of floats, one per sub-step.
         Also returns the kinematics, viscosity and oil temperature of the last one.
         (Scalar by scalar: numpy on arrays of one to five values costs more.)
         """
         cfg = self.config
         omega = omega_rad_s(speed_rpm)
         rows = []
-        for phi, p in zip(phi_deg.tolist(), p_cyl.tolist()):
+        for phi, p in zip(phi_deg, p_cyl):
             kin = self.crank.state(math.radians(phi), omega)
             temp_c = oil_temperature_c(float(kin.x_m), cfg.engine.stroke_m,
                                        cfg.thermal.liner_temperature_tdc_c,
@@ -224,7 +227,9 @@ class Simulation:
             # The liner slides at -dx/dt past the skirt.
             rows.append((mu, -u_piston, self._contact_shear(u_piston),
                          math.tan(float(kin.conrod_angle_rad)), ext.force_n, ext.moment_nm))
-        loads = substep_kernel.Loads(*(np.array(column) for column in zip(*rows)))
+        # One array, one row per load (rows of a C-ordered array are contiguous, as the
+        # kernel's signature wants).
+        loads = substep_kernel.Loads(*np.array(rows).T.copy())
         return loads, {'kin': kin, 'mu': mu, 'temp_c': temp_c}
 
     def _motion(self):

@@ -37,8 +37,9 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
 
     h_rigid_m: clearance plus barrel profile; dh_de (2, ...): film per unit e_t,
     e_b; modes, compliance: the elastic modes (none for a rigid skirt).
-    Returns (motion after, last state, e after each sub-step, iterations,
-    converged); a sub-step whose lands could not be solved is not converged.
+    Returns (motion after, (h, p, theta, p_c, friction) of the last sub-step,
+    e after each sub-step, iterations, converged); a sub-step whose lands could
+    not be solved is not converged.
     """
     n_sub = loads.mu_pa_s.shape[0]
     n_modes = modes.shape[0]
@@ -109,4 +110,6 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
         e_path[k] = e
     after = Motion(e, rate, content, amp, has_history, e_old, rate_old, r_old, dt_old,
                    n_fields, p0, th0, dt0, p1, th1, dt1)
-    return after, state, e_path, iterations, converged
+    # Only the fields the step reports go back: boxing each array for Python costs ~1 us.
+    fields = (state.h, state.p, state.theta, state.p_c, state.friction)
+    return after, fields, e_path, iterations, converged

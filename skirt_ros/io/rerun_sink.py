@@ -148,7 +148,7 @@ class RerunSink:
     """Log solver steps and cycle summaries to one Rerun recording."""
 
     def __init__(self, recording, *, value_ranges=None, batch_steps=72, max_latency_s=0.1,
-                 skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True, fields_every_n_steps=1):
+                 skirt_radius_m=DEFAULT_SKIRT_RADIUS_M, mesh=True, film_every_n_steps=1):
         """Wrap a RecordingStream whose sink is set; batch_steps steps go in one send."""
         self.recording = recording
         self.value_ranges = dict(DEFAULT_VALUE_RANGES)
@@ -161,7 +161,7 @@ class RerunSink:
         self.max_latency_s = max_latency_s
         self.skirt_radius_m = skirt_radius_m
         self.mesh = mesh
-        self.fields_every_n_steps = max(1, int(fields_every_n_steps))
+        self.film_every_n_steps = max(1, int(film_every_n_steps))
         self.viewer_url = None
         self.steps_logged = 0
         self._web_viewer = None      # rerun --serve-web child process (serve mode)
@@ -231,7 +231,7 @@ class RerunSink:
         if self._n_rows and has_ros_time != self._has_ros_time:
             self.flush()   # a batch's rows share one set of timelines
         with_fields = (result.film_thickness_m.size > 0
-                       and self.steps_logged % self.fields_every_n_steps == 0)
+                       and self.steps_logged % self.film_every_n_steps == 0)
         if with_fields and result.film_thickness_m.shape != self._grid_shape:
             self.flush()
             self._log_grid(result)

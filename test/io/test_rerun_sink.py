@@ -1,5 +1,6 @@
 """Rerun sink round trips: log StepResults and CycleSummaries, read the .rrd with RrdReader."""
 
+import json
 import math
 import os
 import subprocess
@@ -254,9 +255,9 @@ def test_real_solver_steps_read_back(tmp_path):
     assert image.min() == pytest.approx(steps[-1].moft_m, rel=1e-6)
 
 
-def test_fields_every_n_steps_thins_the_images_only(tmp_path):
+def test_film_every_n_steps_thins_the_images_only(tmp_path):
     steps = [analytic_step(k) for k in range(20)]
-    log_steps(tmp_path / 'thin.rrd', steps, fields_every_n_steps=3)
+    log_steps(tmp_path / 'thin.rrd', steps, film_every_n_steps=3)
     temporal, static = read_rrd(tmp_path / 'thin.rrd')
     assert len(temporal['/state/moft_m']) == 20
     rows = temporal['/film/hydrodynamic_pressure_pa']
@@ -264,6 +265,21 @@ def test_fields_every_n_steps_thins_the_images_only(tmp_path):
     assert_array_equal(decode_image(rows[2], static, '/film/hydrodynamic_pressure_pa'),
                        steps[6].hydrodynamic_pressure_pa.astype(np.float32))
     assert len(temporal['/skirt/surface']) == 7
+
+
+def test_sim_cli_logs_every_step_and_the_film_every_n_steps(tmp_path):
+    """`skirt sim --rerun save --film-every-n-steps 4`: all 72 states, every 4th film."""
+    from skirt_ros.cli.main import main
+    path, out = tmp_path / 'sim.rrd', tmp_path / 'sim.json'
+    coarse = ['--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
+              '--set', 'solver.step_deg=10', '--set', 'solver.firing_window_deg=[]']
+    assert main(['sim', '--cycles', '1', '--quiet', '--json', str(out), '--rerun', 'save',
+                 '--rerun-target', str(path), '--film-every-n-steps', '4'] + coarse) == 0
+    temporal, _ = read_rrd(path)
+    moft = [r['Scalars:scalars'][0] for r in temporal['/state/moft_m']]
+    assert_allclose(moft, json.loads(out.read_text())['last_cycle']['moft_m'], rtol=1e-12)
+    rows = temporal['/film/film_thickness_m']
+    assert [r['crank_angle'] for r in rows] == [10 * k for k in range(0, 72, 4)]
 
 
 def test_default_blueprint_lays_out_every_view_on_the_crank_angle_timeline(tmp_path):

@@ -172,7 +172,8 @@ def live(probe, tmp_path_factory):
     """One cycle of the virtual engine at 1 deg resolution through the node."""
     out = tmp_path_factory.mktemp('live')
     mcap_path = out / 'live.mcap'
-    params = GRID + ('film_every_n_steps:=4', f'mcap_path:={mcap_path}')
+    params = GRID + ('film_every_n_steps:=4', f'mcap_path:={mcap_path}', 'rerun:=save',
+                     f'rerun_target:={out / "live.rrd"}')
     node = start('skirt_ros.skirt_node', out / 'node.log', *params)
     try:
         probe.wait_for_node_inputs(node)
@@ -184,7 +185,8 @@ def live(probe, tmp_path_factory):
         diag = probe.diagnostics()
     finally:
         rc = stop(node)
-    return {'rc': rc, 'diag': diag, 'mcap': mcap_path, 'log': (out / 'node.log').read_text(),
+    return {'rc': rc, 'diag': diag, 'mcap': mcap_path, 'rrd': out / 'live.rrd',
+            'log': (out / 'node.log').read_text(),
             'states': list(probe.states), 'films': list(probe.films),
             'cycles': list(probe.cycles), 'crank': list(probe.crank), 'params': params}
 
@@ -235,6 +237,24 @@ def test_film_every_n_steps(live):
     assert [f.crank_angle_deg for f in films] == [20.0 * k for k in range(36)] + [0.0]
     assert {(f.n_axial, f.n_circumferential) for f in films} == {(12, 16)}
     assert len(films[0].film_thickness_m) == 12 * 16
+
+
+def _rrd_crank_angles(path, entity):
+    """Crank-angle timeline values [deg] of every row an .rrd holds for entity, in order."""
+    from rerun.chunk import RrdReader
+    values = []
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path == entity and not chunk.is_static:
+            values += chunk.to_record_batch().column('crank_angle').cast('int64').to_pylist()
+    return sorted(values)
+
+
+def test_rerun_recording_thins_the_film_fields_like_the_film_topic(live):
+    """film_every_n_steps thins Rerun's film images as it thins /skirt/film; scalars stay."""
+    assert _rrd_crank_angles(live['rrd'], '/state/moft_m') == [5 * k for k in range(145)]
+    films = [round(f.cycle * 720 + f.crank_angle_deg) for f in live['films']]
+    assert len(films) == 37
+    assert _rrd_crank_angles(live['rrd'], '/film/hydrodynamic_pressure_pa') == films
 
 
 def test_no_input_lost_and_diagnostics(live):
