@@ -14,7 +14,9 @@ a fill column (diagonal = storage + outflow, one negative off-diagonal), so
 it is column diagonally dominant and elimination without pivoting is stable.
 """
 
-from numba import njit
+from collections import namedtuple
+
+from numba import njit, uint64
 import numpy as np
 
 from skirt_ros.core.reynolds import H_FLOOR_M
@@ -26,6 +28,28 @@ SINGULAR = 1
 # Complementarity tolerance of the active set (reynolds.ActiveSet's default).
 SET_TOLERANCE = 1e-9
 MAX_SET_ITERATIONS = 200
+
+
+# Scratch arrays of one land solve, made once per crank step (land_work) and reused by
+# every land solve in it: a step does ~3 exact solves of 2 lands, each needing ~20 arrays.
+LandWork = namedtuple('LandWork', [
+    'h', 'g', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store', 'seen',
+    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'b', 'zg', 'p', 'theta', 'dp'])
+
+
+@njit(cache=True)
+def land_work(n_s, n_c, n_x):
+    """Scratch for land solves on n_s x n_c nodes per land with n_x unknown films."""
+    n = (n_s - 2) * n_c
+    grid = (n_s, n_c)
+    return LandWork(
+        np.empty(grid), np.empty((n_x, n_s, n_c)), np.empty(grid), np.empty(grid),
+        np.empty(n_s), np.empty(n_c), np.empty(grid, dtype=np.bool_),
+        np.empty((n_s - 1, n_c)), np.empty((n_s - 1, n_c)), np.zeros((n_s, max(n_c - 1, 0))),
+        np.empty(grid), np.empty((4, n_s, n_c), dtype=np.bool_), np.zeros(1, dtype=np.int64),
+        np.empty(n * (2 * n_c + 1)), np.empty(n), np.empty(grid),
+        np.empty(grid, dtype=np.bool_), np.empty(grid, dtype=np.bool_), np.empty(grid),
+        np.empty(grid), np.empty(grid), np.empty(grid), np.empty((n_x, n_s, n_c)))
 
 
 # Bandwidths with a compiled version of their own (inner loops of constant length, about
@@ -86,29 +110,38 @@ def _band_factor(ab, width):
 
     bw = len(width): a tuple makes it a compile-time constant, an array does not.
     The diagonal is left holding 1 / U[m, m], so that _band_solve multiplies.
+    Offsets are unsigned: numba then drops its negative-index check, and the
+    row update vectorizes (twice as fast).
     """
     bw = len(width)
     n = ab.shape[0]
     w = 2 * bw + 1
     flat = ab.reshape(n * w)
+    ubw, step = uint64(bw), uint64(w - 1)    # step: from A[m, c] to A[m + 1, c]
+    one = uint64(1)
     for k in range(n):
-        piv = flat[k * w + bw]
+        diag = uint64(k) * uint64(w) + ubw
+        piv = flat[diag]
         if piv == 0.0 or not np.isfinite(piv):
             return False
         inv = 1.0 / piv
-        flat[k * w + bw] = inv
-        top = k * w + bw + 1
-        lim = bw if k < n - bw else n - 1 - k
-        for d in range(1, lim + 1):
-            row = (k + d) * w + bw - d
-            l_ik = flat[row] * inv
-            flat[row] = l_ik
-            if lim == bw:   # the full band: a loop of constant length
+        flat[diag] = inv
+        top = diag + one
+        if k < n - bw:      # the full band: loops of constant length
+            for d in range(1, bw + 1):
+                row = diag + uint64(d) * step    # A[k + d, k]
+                l_ik = flat[row] * inv
+                flat[row] = l_ik
                 for t in range(bw):
-                    flat[row + 1 + t] -= l_ik * flat[top + t]
-            else:
+                    flat[row + one + uint64(t)] -= l_ik * flat[top + uint64(t)]
+        else:
+            lim = n - 1 - k
+            for d in range(1, lim + 1):
+                row = diag + uint64(d) * step
+                l_ik = flat[row] * inv
+                flat[row] = l_ik
                 for t in range(lim):
-                    flat[row + 1 + t] -= l_ik * flat[top + t]
+                    flat[row + one + uint64(t)] -= l_ik * flat[top + uint64(t)]
     return True
 
 
@@ -124,23 +157,28 @@ def _band_solve(ab, width, b):
     n = ab.shape[0]
     w = 2 * bw + 1
     flat = ab.reshape(n * w)
+    ubw, step = uint64(bw), uint64(w - 1)
     for i in range(n):
-        b_i = b[i]
+        ui = uint64(i)
+        diag = ui * uint64(w) + ubw
+        b_i = b[ui]
         if i < n - bw:  # a full column of L: a loop of constant length
             for d in range(1, bw + 1):
-                b[i + d] -= flat[(i + d) * w + bw - d] * b_i
+                b[ui + uint64(d)] -= flat[diag + uint64(d) * step] * b_i     # L[i + d, i]
         else:
             for d in range(1, n - i):
-                b[i + d] -= flat[(i + d) * w + bw - d] * b_i
+                b[ui + uint64(d)] -= flat[diag + uint64(d) * step] * b_i
     for i in range(n - 1, -1, -1):
-        x_i = b[i] * flat[i * w + bw]
-        b[i] = x_i
+        ui = uint64(i)
+        diag = ui * uint64(w) + ubw
+        x_i = b[ui] * flat[diag]
+        b[ui] = x_i
         if i >= bw:
             for d in range(1, bw + 1):
-                b[i - d] -= flat[(i - d) * w + bw + d] * x_i
+                b[ui - uint64(d)] -= flat[diag - uint64(d) * step] * x_i     # U[i - d, i]
         else:
             for d in range(1, i + 1):
-                b[i - d] -= flat[(i - d) * w + bw + d] * x_i
+                b[ui - uint64(d)] -= flat[diag - uint64(d) * step] * x_i
 
 
 @njit(cache=True)
@@ -217,36 +255,38 @@ def _update_set(free, cav, p, theta, seen, n_seen):
 
 
 @njit(cache=True)
-def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z,
-                guess_scale, guess_cav, dx, p, theta, dp, z_out, solved_cav):
+def _solve_land(mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z, guess_scale,
+                guess_cav, dx, z_out, solved_cav, work):
     """
     One land: active-set solve at film h, then the solution per unit of each film g_j.
 
     Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
-    enter the right-hand side), numbered c fastest: a band of width n_free_c.
+    enter the right-hand side), numbered c fastest: a band of width n_free_c. The
+    land's film h, films g and history r_hist are in work (h, g, r_hist); the
+    fields come back in work (p, theta, dp).
     """
+    h, g, r_hist, p, theta, dp = work.h, work.g, work.r_hist, work.p, work.theta, work.dp
     n_s, n_c = h.shape
     n_x = g.shape[0]
-    hh = np.empty((n_s, n_c))
+    hh = work.hh
     for i in range(n_s):
         for j in range(n_c):
             hh[i, j] = max(h[i, j], H_FLOOR_M)
-    w_s = np.full(n_s, ds)
+    w_s, w_c = work.w_s, work.w_c
+    w_s[:] = ds
     w_s[0] = w_s[-1] = 0.5 * ds
-    w_c = np.full(n_c, dc)
+    w_c[:] = dc
     if n_c > 1:
         w_c[0] = w_c[-1] = 0.5 * dc
     else:
         w_c[0] = 1.0
     j0 = 1 if (dir_lo and n_c > 1) else 0
     j1 = n_c - 1 if (dir_hi and n_c > 1) else n_c
-    free = np.zeros((n_s, n_c), dtype=np.bool_)
+    free = work.free
+    free[:, :] = False
     free[1:n_s - 1, j0:j1] = True
     # Conductances, Couette fluxes of full faces and storage (reynolds.Problem).
-    g_s = np.empty((n_s - 1, n_c))
-    couette = np.empty((n_s - 1, n_c))
-    g_c = np.zeros((n_s, max(n_c - 1, 0)))
-    store = np.empty((n_s, n_c))
+    g_s, couette, g_c, store = work.g_s, work.couette, work.g_c, work.store
     sum_g, sum_cf, sum_store = 0.0, 0.0, 0.0
     for i in range(n_s - 1):
         for j in range(n_c):
@@ -265,8 +305,9 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
     flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / (n_s * n_c)
     p_scale = flux_scale / (sum_g / ((n_s - 1) * n_c)) if flux_scale > 0 else 1.0
     # Set guess: the guess's fields moved by dx, if the guess was solved on this set.
-    seen = np.empty((4, n_s, n_c), dtype=np.bool_)   # the first n_seen[0] are used
-    n_seen = np.zeros(1, dtype=np.int64)
+    seen = work.seen   # the first n_seen[0] are used
+    n_seen = work.n_seen
+    n_seen[0] = 0
     for i in range(n_s):
         for j in range(n_c):
             cav[i, j] = cav[i, j] and free[i, j]
@@ -277,20 +318,25 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
                 if guess_cav[i, j] != cav[i, j]:
                     same = False
         if same:
-            zg = guess_z[0].copy()
-            for k in range(n_x):
-                zg += dx[k] * guess_z[k + 1]
-            _fields(zg, free & ~guess_cav, guess_cav, guess_scale, p, theta)
-            if np.all(np.isfinite(p)) and np.all(np.isfinite(theta)):
+            zg, active = work.zg, work.active
+            finite = True
+            for i in range(n_s):
+                for j in range(n_c):
+                    z_ij = guess_z[0, i, j]
+                    for k in range(n_x):
+                        z_ij += dx[k] * guess_z[k + 1, i, j]
+                    zg[i, j] = z_ij
+                    active[i, j] = free[i, j] and not guess_cav[i, j]
+                    finite = finite and np.isfinite(z_ij)
+            _fields(zg, active, guess_cav, guess_scale, p, theta)
+            if finite:
                 seen = _update_set(free, cav, p, theta, seen, n_seen)[1]
                 n_seen[0] = 0
     nf_c = j1 - j0
     n = (n_s - 2) * nf_c
-    ab = np.zeros((n, 2 * nf_c + 1))
-    rhs = np.empty(n)
-    z0 = np.zeros((n_s, n_c))
-    active = np.empty((n_s, n_c), dtype=np.bool_)
-    solved = np.empty((n_s, n_c), dtype=np.bool_)
+    ab = work.ab[:n * (2 * nf_c + 1)].reshape((n, 2 * nf_c + 1))
+    rhs = work.rhs[:n]
+    z0, active, solved = work.z0, work.active, work.solved
     n_factor = 0
     for _ in range(MAX_SET_ITERATIONS):
         n_factor += 1
@@ -311,7 +357,7 @@ def _solve_land(h, g, r_hist, mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, 
     z_out[0] = z0
     solved_cav[:, :] = solved
     # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition).
-    b = np.empty((n_s, n_c))
+    b = work.b
     for k in range(n_x):
         b[:, :] = 0.0
         if u != 0.0:
@@ -412,7 +458,7 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, active, 
 
 @njit(cache=True)
 def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess, guess_z,
-                 guess_scale, guess_cav, dx):
+                 guess_scale, guess_cav, dx, work):
     """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h."""
     n_lands, n_s, n_c = cav.shape
     n_x = g.shape[0]
@@ -422,21 +468,21 @@ def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess
     z = np.empty((n_lands, n_x + 1, n_s, n_c))
     scales = np.empty(n_lands)
     solved = np.empty(cav.shape, dtype=np.bool_)
-    p_l, th_l, dp_l = np.empty((n_s, n_c)), np.empty((n_s, n_c)), np.empty((n_x, n_s, n_c))
     n_factor = 0
     for k in range(n_lands):
         lo, hi = k * n_c, (k + 1) * n_c
+        work.h[:, :] = h[:, lo:hi]
+        work.g[:, :, :] = g[:, :, lo:hi]
+        work.r_hist[:, :] = r_hist[:, lo:hi]
         status, scales[k], n_k = _solve_land(
-            np.ascontiguousarray(h[:, lo:hi]), np.ascontiguousarray(g[:, :, lo:hi]),
-            np.ascontiguousarray(r_hist[:, lo:hi]), mu, u, s, a0, ds, dc, dirichlet_c[k, 0],
-            dirichlet_c[k, 1], cav[k], use_guess, guess_z[k], guess_scale[k], guess_cav[k], dx,
-            p_l, th_l, dp_l, z[k], solved[k])
+            mu, u, s, a0, ds, dc, dirichlet_c[k, 0], dirichlet_c[k, 1], cav[k], use_guess,
+            guess_z[k], guess_scale[k], guess_cav[k], dx, z[k], solved[k], work)
         n_factor += n_k
         if status != OK:
             return status, p, theta, dp, z, scales, solved, n_factor
-        p[:, lo:hi] = p_l
-        theta[:, lo:hi] = th_l
-        dp[:, :, lo:hi] = dp_l
+        p[:, lo:hi] = work.p
+        theta[:, lo:hi] = work.theta
+        dp[:, :, lo:hi] = work.dp
     return OK, p, theta, dp, z, scales, solved, n_factor
 
 
@@ -456,7 +502,8 @@ def solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, guess, dx)
         dx = np.zeros(n_x)
     status, p, theta, dp, z, scales, solved, _ = _solve_lands(
         h, g, r_hist, float(mu), float(u), float(s), float(a0), float(ds), float(dc),
-        dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float))
+        dirichlet_c, cav, use, guess[0], guess[1], guess[2], np.asarray(dx, dtype=float),
+        land_work(n_s, n_c, g.shape[0]))
     if status != OK:
         return status, None, None, None, None
     return OK, p, theta, dp, (z, scales, solved)

@@ -16,7 +16,7 @@ from numba import njit
 import numpy as np
 
 from skirt_ros.core.contact import contact_pressure
-from skirt_ros.core.land_kernel import _solve_lands, OK
+from skirt_ros.core.land_kernel import _solve_lands, land_work, OK
 from skirt_ros.core.step_kernels import film_change_ratio, film_m, load_derivatives
 from skirt_ros.core.step_kernels import pressure_loads, shear_sums
 
@@ -96,7 +96,7 @@ def _contact(h, skirt):
 
 
 @njit(cache=True)
-def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
+def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     g = case.g
     h = film_m(case.h_base_m, x, g)
@@ -104,7 +104,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters):
     status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
         h, g, case.r_hist_m, case.mu_pa_s, case.u_liner_m_s, case.storage_per_s, case.a0,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
-        use_guess, guess.z, guess.scales, guess.solved, dx)
+        use_guess, guess.z, guess.scales, guess.solved, dx, work)
     counters[FACTORIZATIONS] += n_factor
     counters[LAND_SOLVES] += 1
     p_c, dpc_dh = _contact(h, skirt)
@@ -239,7 +239,7 @@ def _predicted(state, x, case, skirt, settings):
 
 
 @njit(cache=True)
-def _converged(x, state, case, skirt, settings, sets, counters):
+def _converged(x, state, case, skirt, settings, sets, counters, work):
     """Damped Newton with exact land solves until the unknowns settle."""
     it = 0
     for it in range(1, settings.max_iterations + 1):
@@ -256,7 +256,8 @@ def _converged(x, state, case, skirt, settings, sets, counters):
                 return x + delta, predicted, it, True
         t, norm0 = 1.0, _norm(residual, skirt)
         while True:   # backtracking: the sets make the balance only piecewise smooth
-            trial = _exact(x + t * delta, state, True, fric, case, skirt, sets, counters)
+            trial = _exact(x + t * delta, state, True, fric, case, skirt, sets, counters,
+                           work)
             if trial.ok and _norm(trial.residual, skirt) <= (1.0 - 1e-4 * t) * norm0:
                 break
             if t < 1e-3:    # no descent: take the short step if the lands took it
@@ -285,12 +286,13 @@ def _field_guess(x, p_guess, theta_guess, sets, template):
 
 @njit(cache=True)
 def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess, theta_guess,
-                  use_field_guess):
+                  use_field_guess, work):
     """
     Settle one sub-step from the first start the lands can take.
 
     starts (n, n_x): trial unknowns in order of preference; i_last indexes the
     previous sub-step's unknowns. sets: cavitated sets, updated in place.
+    work: the land solves' scratch (land_kernel.land_work).
     p_guess, theta_guess: fields expected at this sub-step (extrapolated from
     the last ones) that predict the cavitated set of the first solve.
     Returns (status, x, state, iterations, converged); HELD when no start
@@ -307,7 +309,8 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
     for i in range(starts.shape[0]):
         x = starts[i].copy()
         guess = _field_guess(x, p_guess, theta_guess, sets, none) if use_field_guess else none
-        state = _exact(x, guess, use_field_guess, np.zeros(5), case, skirt, sets, counters)
+        state = _exact(x, guess, use_field_guess, np.zeros(5), case, skirt, sets, counters,
+                       work)
         if state.ok:
             break
     if not state.ok:
@@ -318,5 +321,5 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
                      none.modal, none.residual, none.jacobian, none.z, none.scales, none.solved)
         return HELD, x, held, 0, False
     x, state, it, converged = _converged(state.x, state, case, skirt, settings, sets,
-                                         counters)
+                                         counters, work)
     return SOLVED, x, state, it, converged

@@ -14,6 +14,7 @@ from collections import namedtuple
 from numba import njit
 import numpy as np
 
+from skirt_ros.core.land_kernel import land_work
 from skirt_ros.core.newton_kernel import Case, solve_substep, SUBSTEPS
 
 # The stepper's state between sub-steps. history: (e, e_rate, oil content, dt) of
@@ -52,6 +53,8 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
     p0, th0, dt0, p1, th1, dt1 = (motion.p0, motion.theta0, motion.dt0, motion.p1,
                                   motion.theta1, motion.dt1)
     e_path = np.zeros((n_sub, 2))
+    n_lands, n_s, n_c = sets.shape
+    work = land_work(n_s, n_c, n_x)
     iterations, converged = 0, True
     for k in range(n_sub):
         if has_history:     # BDF2 with variable steps, w = dt / dt_before
@@ -95,7 +98,8 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
         else:
             p_guess, th_guess = h_base, h_base
         _, x, state, it, ok = solve_substep(starts, n_starts - 2, case, skirt, settings, sets,
-                                            counters, p_guess, th_guess, n_fields == 2)
+                                            counters, p_guess, th_guess, n_fields == 2,
+                                            work)
         iterations += it
         counters[SUBSTEPS] += 1
         converged = converged and ok
