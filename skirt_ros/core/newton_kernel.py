@@ -16,7 +16,7 @@ from numba import njit
 import numpy as np
 
 from skirt_ros.core.contact import contact_pressure
-from skirt_ros.core.land_kernel import _solve_lands, land_work, OK
+from skirt_ros.core.land_kernel import _solve_lands, OK
 from skirt_ros.core.step_kernels import film_change_ratio, film_m, load_derivatives
 from skirt_ros.core.step_kernels import pressure_loads, shear_sums
 
