@@ -81,3 +81,21 @@ def test_sim_on_a_recorded_log_writes_the_live_topics(tmp_path):
                         on_step=lambda req, res, summ: seen.append(res))
     assert [s.crank_angle_deg for s in states] == [float(d) for d in range(100, 161, 5)]
     assert [s.friction_force_n for s in states] == [r.friction_force_n for r in seen]
+
+
+def test_bench_json_counts_the_work_and_relates_the_times(tmp_path):
+    """`skirt bench`: the work counters obey their invariants; the factor is engine / wall time."""
+    out = tmp_path / 'bench.json'
+    assert main(['bench', '--cycles', '2', '--warmup-cycles', '0', '--json', str(out)]
+                + COARSE) == 0
+    data = json.loads(out.read_text())
+    assert data['steps_per_cycle'] == 72 and data['cycles_timed'] == 2
+    # One sub-step per 10 deg step (substeps = 1, no firing window, nothing redone here);
+    # every exact solve factors both lands at least once.
+    assert data['substeps_per_step'] == 1.0
+    assert data['land_solves_per_step'] >= data['substeps_per_step']
+    assert data['factorizations_per_step'] >= 2 * data['land_solves_per_step']
+    step_engine_s = 10.0 / (6.0 * data['speed_rpm'])
+    assert data['real_time_factor'] == pytest.approx(
+        step_engine_s * 1e3 / data['ms_per_step'], rel=1e-12)
+    assert data['ms_per_step_min'] <= data['ms_per_step'] <= data['ms_per_step_max']
