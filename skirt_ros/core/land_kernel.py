@@ -30,8 +30,9 @@ SET_TOLERANCE = 1e-9
 MAX_SET_ITERATIONS = 200
 
 
-# Scratch arrays of one land solve, made once per crank step (land_work) and reused by
-# every land solve in it: a step does ~3 exact solves of 2 lands, each needing ~20 arrays.
+# Scratch arrays of one land solve, made once per substep_kernel.advance call (one crank
+# step, or one try of it) and reused by every land solve in it: a step does ~3 exact
+# solves of 2 lands, each needing ~20 arrays.
 LandWork = namedtuple('LandWork', [
     'h', 'g', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store', 'seen',
     'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'b', 'zg', 'p', 'theta', 'dp'])

@@ -142,7 +142,7 @@ class Simulation:
         if d_phi == 0.0 and self.last is not None:
             return self.last
         if first:
-            self.content_m = self._film(self.e) * 1.0
+            self.content_m = self._film(self.e)
         wrapped = (not first) and phi < self.crank_angle_deg
         if wrapped:
             self.close_cycle()
@@ -296,12 +296,9 @@ class Simulation:
         summary, self._summary = self._summary, None
         return summary
 
-    def _film(self, e, elastic_m=None):
+    def _film(self, e):
         """Film thickness for eccentricities e (profile, clearance, elastic part)."""
-        c = self.config.piston.radial_clearance_m
-        h_e = self.elastic_m if elastic_m is None else elastic_m
-        return (c + self.profile_m[:, None] + h_e
-                + self.dh_de[0] * e[0] + self.dh_de[1] * e[1])
+        return self._h_rigid_m + self.elastic_m + self.dh_de[0] * e[0] + self.dh_de[1] * e[1]
 
     def _modes(self):
         """Elastic modes (n_modes, *grid.shape) and their compliances [m/N], or None if rigid."""
