@@ -113,7 +113,7 @@ def main(argv=None):
     from skirt_ros.io.config_file import load_sim_config
     threadpool_limits(1)
     config = load_sim_config(overrides=args.set)
-    sim = Simulation(config)
+    sim = Simulation.from_config(config)
     model = CylinderPressureModel(config.engine, config.pressure_model)
     n = config.solver.steps_per_cycle
     inputs = [(k * config.solver.step_deg, float(model.pressure_pa(k * config.solver.step_deg)))

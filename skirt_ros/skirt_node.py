@@ -78,7 +78,7 @@ class SkirtSolverNode(Node):
         # Load (or compile) the solver's kernels now, not on the first step at the bench.
         seconds = load_kernels()
         self.get_logger().info(f'solver kernels ready in {seconds:.1f} s')
-        self.worker = SolverWorker(Simulation(self.config), self.queue, self._publish,
+        self.worker = SolverWorker(Simulation.from_config(self.config), self.queue, self._publish,
                                    self._on_solver_error)
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.BEST_EFFORT)

@@ -13,8 +13,8 @@ import sys
 import time
 
 from skirt_ros.cli.sim import add_config_arguments, add_film_every_argument, load_case
-from skirt_ros.cli.sim import make_simulation
 from skirt_ros.core import newton_kernel
+from skirt_ros.core.simulation import Simulation
 
 
 def add_arguments(parser):
@@ -62,7 +62,7 @@ def run(args):
     config, pressure = case
     sink = None
     with threadpool_limits(limits=1):
-        sim = make_simulation(config)
+        sim = Simulation.from_config(config)
         _timed_cycles(sim, config, pressure, args.warmup_cycles)
         on_step = None
         if args.rerun == 'save':

@@ -46,7 +46,7 @@ def solver_step_s(config, n_warmup=3, n_timed=6):
     """Measure the wall time of one solver step on this machine (median of n_timed)."""
     from skirt_ros.core.pressure_model import CylinderPressureModel
     from skirt_ros.core.simulation import Simulation
-    sim = Simulation(config)
+    sim = Simulation.from_config(config)
     model = CylinderPressureModel(config.engine, config.pressure_model)
     step = config.solver.step_deg
     times = []

@@ -5,7 +5,6 @@ import json
 import sys
 
 from skirt_ros.core.config import ConfigError
-from skirt_ros.core.elastic import make_compliance
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.core.runner import run_cycles
 from skirt_ros.core.simulation import Simulation
@@ -57,18 +56,6 @@ def load_case(args, command):
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt {command}: {err}', file=sys.stderr)
         return None
-
-
-def make_simulation(config):
-    """Build a Simulation with the compliance operator the configuration asks for."""
-    el = config.elastic
-    sim = Simulation(config)
-    sim.compliance = make_compliance(
-        sim.grid, enabled=el.enabled, youngs_modulus_pa=el.youngs_modulus_pa,
-        poisson_ratio=el.poisson_ratio, wall_thickness_m=el.wall_thickness_m,
-        matrix_path=el.matrix_path, rank=el.rank, cache_dir=el.cache_dir,
-        pin_to_skirt_top_m=config.piston.pin_to_skirt_top_m)
-    return sim
 
 
 def add_arguments(parser):
@@ -140,7 +127,7 @@ def run(args):
     if args.mcap and not args.input:
         print('skirt sim: --mcap needs --input (a recorded log to run on)', file=sys.stderr)
         return 2
-    sim = make_simulation(config)
+    sim = Simulation.from_config(config)
     sink = None
     if args.rerun != 'off':
         from skirt_ros.io.rerun_sink import RerunSink

@@ -48,7 +48,7 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
     pressure has pressure_pa(crank_angle_deg); until_periodic stops at the first
     cycle whose periodic flag is set, or after solver.max_cycles.
     """
-    sim = simulation or Simulation(config)
+    sim = simulation or Simulation.from_config(config)
     speed = float(speed_rpm or config.engine.speed_rpm)
     n_steps = config.solver.steps_per_cycle
     step_deg = config.solver.step_deg

@@ -91,6 +91,24 @@ class Simulation:
         self._no_modes = (np.zeros((0,) + g.shape), np.zeros(0))   # rigid: no elastic modes
         self.reset()
 
+    @classmethod
+    def from_config(cls, config):
+        """
+        Build the Simulation a configuration describes, compliance operator included.
+
+        The one construction path of the node, `skirt sim`, bench, replay and the
+        study, so that they all solve the same model (elastic skirt or rigid).
+        """
+        from skirt_ros.core.elastic import make_compliance
+        sim = cls(config)
+        el = config.elastic
+        sim.compliance = make_compliance(
+            sim.grid, enabled=el.enabled, youngs_modulus_pa=el.youngs_modulus_pa,
+            poisson_ratio=el.poisson_ratio, wall_thickness_m=el.wall_thickness_m,
+            matrix_path=el.matrix_path, rank=el.rank, cache_dir=el.cache_dir,
+            pin_to_skirt_top_m=config.piston.pin_to_skirt_top_m)
+        return sim
+
     # ----------------------------------------------------------------- run-time settings
     def set_oil(self, oil):
         """Use another VogelOil from the next step on."""

@@ -15,9 +15,9 @@ import time
 
 import numpy as np
 
-from skirt_ros.cli.sim import make_simulation
 from skirt_ros.core.results import STATE_SCALAR_NAMES
 from skirt_ros.core.runner import run_cycles
+from skirt_ros.core.simulation import Simulation
 from skirt_ros.study.progress import CaseProgress
 
 # Per-step series of the last cycle: every SkirtState scalar, plus the skirt's normal
@@ -59,7 +59,7 @@ def run_case(case):
     """Run one case from a fresh Simulation, exactly as `skirt sim` does; return its result."""
     t0 = time.perf_counter()
     config = case.config()
-    sim = make_simulation(config)
+    sim = Simulation.from_config(config)
     run = run_cycles(config, case.pressure_source(config), cycles=case.cycles,
                      until_periodic=case.until_periodic, simulation=sim)
     steps = run.last_cycle
