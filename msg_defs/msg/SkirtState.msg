@@ -36,3 +36,6 @@ float64 cavitated_area_fraction
 uint32 solver_iterations
 float64 solver_time_s
 bool converged
+# Why the step failed ('' when converged): the solver went back to its last physical state
+# and these figures are that state's, not a solution at this crank angle.
+string failure_reason

@@ -162,6 +162,21 @@ def run(args):
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(result.to_json_dict(), f, indent=1)
+    return _exit_code(result, until_periodic=args.until_periodic or args.cycles is None)
+
+
+def _exit_code(result, until_periodic):
+    """Return 1 with a one-line reason when the run failed or did not become periodic."""
+    if result.failure_reason:
+        print(f'skirt sim: failed after {len(result.cycles)} cycles: {result.failure_reason}',
+              file=sys.stderr)
+        return 1
+    if until_periodic and not result.converged:
+        last = result.cycles[-1].periodic_residual if result.cycles else float('nan')
+        print(f'skirt sim: not periodic within {len(result.cycles)} cycles (residual '
+              f'{last:.3g} of the clearance, tolerance solver.periodic_tolerance)',
+              file=sys.stderr)
+        return 1
     return 0
 
 

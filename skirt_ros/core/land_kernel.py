@@ -21,9 +21,11 @@ import numpy as np
 
 from skirt_ros.core.reynolds import H_FLOOR_M
 
-# Status codes of solve_lands.
+# Status codes of solve_lands. UNSETTLED: the active set still switched nodes after
+# MAX_SET_ITERATIONS, so the fields are not complementary (never taken as a solution).
 OK = 0
 SINGULAR = 1
+UNSETTLED = 2
 
 # Complementarity tolerance of the active set (reynolds.ActiveSet's default).
 SET_TOLERANCE = 1e-9
@@ -339,6 +341,7 @@ def _solve_land(mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z, guess
     rhs = work.rhs[:n]
     z0, active, solved = work.z0, work.active, work.solved
     n_factor = 0
+    settled = False
     for _ in range(MAX_SET_ITERATIONS):
         n_factor += 1
         solved[:, :] = cav
@@ -354,7 +357,10 @@ def _solve_land(mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z, guess
         _fields(z0, active, solved, p_scale, p, theta)
         count, seen = _update_set(free, cav, p, theta, seen, n_seen)
         if count == 0:
+            settled = True
             break
+    if not settled:
+        return UNSETTLED, p_scale, n_factor
     z_out[0] = z0
     solved_cav[:, :] = solved
     # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition).

@@ -33,8 +33,11 @@ Skirt = namedtuple('Skirt', [
     'dirichlet_c', 'axial_spacing_m', 'circumferential_spacing_m', 'skirt_length_m',
     'contact_kind', 'contact_params', 'contact_ln_x', 'contact_ln_delta'])
 
+# min_film_m: the thinnest film a settled sub-step may have (Simulation's film guard);
+# trust_ratio: the largest relative film change of one Newton step (0.5; recovery uses less).
 Settings = namedtuple('Settings', [
-    'eccentricity_tolerance_m', 'max_iterations', 'switch_tolerance', 'superposition_steps'])
+    'eccentricity_tolerance_m', 'max_iterations', 'switch_tolerance', 'superposition_steps',
+    'min_film_m', 'trust_ratio'])
 
 # One solved trial. z, scales, solved: the lands' superposition data (land_kernel).
 State = namedtuple('State', [
@@ -163,10 +166,42 @@ def _newton_step(jac, rhs):
 
 
 @njit(cache=True)
-def _limited(delta, state, case):
-    """Scale a step so no film node closes by more than half its gap (trust region)."""
+def _limited(delta, state, case, settings):
+    """
+    Scale a step so no film node changes by more than trust_ratio of its gap (trust region).
+
+    A trial whose film is not positive everywhere gets no step at all: it cannot
+    be the start of a Newton step (its sub-step then fails the film guard).
+    """
     ratio = film_change_ratio(delta, case.g, state.h)
-    return delta if ratio <= 0.5 else delta * (0.5 / ratio)
+    limit = settings.trust_ratio
+    return delta if ratio <= limit else delta * (limit / ratio)
+
+
+@njit(cache=True)
+def _toward_hold(start, hold, case, settings):
+    """
+    Pull a start toward the hold point until no node's film closes by more than trust_ratio.
+
+    hold keeps the piston where the last sub-step left it, so its film is the
+    last accepted one. The film is affine in the unknowns, so the largest
+    fraction t of the way from hold to start is exact. Without this an
+    extrapolated start could put a node below zero film, where the trust region
+    of the Newton steps no longer acts (the cause of issue 14's runaways).
+    """
+    h_s = film_m(case.h_base_m, start, case.g)
+    h_h = film_m(case.h_base_m, hold, case.g)
+    keep = 1.0 - settings.trust_ratio
+    t = 1.0
+    n_s, n_c = h_s.shape
+    for i in range(n_s):
+        for j in range(n_c):
+            target = keep * h_h[i, j]
+            if h_s[i, j] < target:
+                gap = h_h[i, j] - h_s[i, j]
+                t = min(t, (h_h[i, j] - target) / gap) if gap > 0.0 else 0.0
+    t = max(t, 0.0)
+    return hold + t * (start - hold)
 
 
 @njit(cache=True)
@@ -220,7 +255,11 @@ def _predicted(state, x, case, skirt, settings):
                     z_ij = z[0, i, j]
                     for m in range(n_x):
                         z_ij += d_x[m] * z[m + 1, i, j]
-                    th = z_ij * state.h[i, jj] / h[i, jj]
+                    th = 1.0
+                    if h[i, jj] > 0.0:
+                        th = z_ij * state.h[i, jj] / h[i, jj]
+                    else:
+                        ok = False
                     if th > 1.0 + tol:
                         ok = False
                     theta[i, jj] = min(th, 1.0)
@@ -246,7 +285,7 @@ def _converged(x, state, case, skirt, settings, sets, counters, work):
         # Friction is lagged by one iteration: refresh it and the residual it enters.
         fric = state.friction
         residual = _residual(x, state.force, state.moment, state.modal, fric, case)
-        delta = _limited(_newton_step(state.jacobian, -residual), state, case)
+        delta = _limited(_newton_step(state.jacobian, -residual), state, case, settings)
         if _settled(delta, case, settings):
             return x, state, it, True
         if settings.superposition_steps:
@@ -290,13 +329,17 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
     """
     Settle one sub-step from the first start the lands can take.
 
-    starts (n, n_x): trial unknowns in order of preference; i_last indexes the
-    previous sub-step's unknowns. sets: cavitated sets, updated in place.
+    starts (n, n_x): trial unknowns in order of preference; starts[i_last] is
+    the hold point (the piston stays where the last sub-step left it), toward
+    which every other start is pulled until no film node closes by more than
+    settings.trust_ratio (_toward_hold). sets: cavitated sets, updated in place.
     work: the land solves' scratch (land_kernel.land_work).
     p_guess, theta_guess: fields expected at this sub-step (extrapolated from
     the last ones) that predict the cavitated set of the first solve.
     Returns (status, x, state, iterations, converged); HELD when no start
     could be solved: the piston is held at starts[i_last] with no film pressure.
+    A settled sub-step whose film is thinner than settings.min_film_m anywhere,
+    or whose friction is not finite, is not converged.
     """
     n_lands, n_s, n_c = sets.shape
     n_x = starts.shape[1]
@@ -306,8 +349,9 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
                  np.zeros(n_x), np.zeros((n_x, n_x)), np.zeros((n_lands, n_x + 1, n_s, n_c)),
                  np.ones(n_lands), np.zeros((n_lands, n_s, n_c), dtype=np.bool_))
     state = none
+    hold = starts[i_last]
     for i in range(starts.shape[0]):
-        x = starts[i].copy()
+        x = _toward_hold(starts[i], hold, case, settings)
         guess = _field_guess(x, p_guess, theta_guess, sets, none) if use_field_guess else none
         state = _exact(x, guess, use_field_guess, np.zeros(5), case, skirt, sets, counters,
                        work)
@@ -322,4 +366,5 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
         return HELD, x, held, 0, False
     x, state, it, converged = _converged(state.x, state, case, skirt, settings, sets,
                                          counters, work)
-    return SOLVED, x, state, it, converged
+    physical = np.min(state.h) >= settings.min_film_m and np.all(np.isfinite(state.friction))
+    return SOLVED, x, state, it, converged and physical

@@ -40,6 +40,8 @@ class StepResult:
     solver_iterations: int = 0
     solver_time_s: float = 0.0
     converged: bool = True
+    # Why the step failed ('' when converged): the stepper went back to its last good state.
+    failure_reason: str = ''
     # FilmField: grid coordinates and (n_axial, n_circumferential) fields.
     axial_position_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     theta_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -57,9 +59,12 @@ FIELD_ARRAY_NAMES = (
     'contact_pressure_pa',
     'elastic_deformation_m',
 )
+# SkirtState's text fields: not numbers, so kept out of the numeric STATE_SCALAR_NAMES
+# (Rerun's scalar columns, the study's series).
+STATE_TEXT_NAMES = ('failure_reason',)
 STATE_SCALAR_NAMES = tuple(
     f.name for f in fields(StepResult)
-    if f.name not in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad')
+    if f.name not in FIELD_ARRAY_NAMES + STATE_TEXT_NAMES + ('axial_position_m', 'theta_rad')
 )
 
 

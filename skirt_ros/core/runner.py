@@ -11,6 +11,8 @@ from skirt_ros.core.simulation import Simulation
 LAST_CYCLE_KEYS = ('crank_angle_deg', 'friction_force_n', 'power_loss_w', 'moft_m',
                    'max_hydrodynamic_pressure_pa', 'eccentricity_top_m',
                    'eccentricity_bottom_m', 'viscosity_pa_s', 'oil_temperature_c')
+# Cycles in a row with failed steps after which a run stops.
+MAX_BAD_CYCLES = 2
 CYCLE_KEYS = ('cycle', 'fmep_pa', 'mean_power_loss_w', 'friction_work_j', 'min_moft_m',
               'max_hydrodynamic_pressure_pa', 'max_contact_pressure_pa', 'periodic_residual')
 
@@ -23,6 +25,10 @@ class RunResult:
     steps_per_second: float
     cycles: list = field(default_factory=list)
     last_cycle: list = field(default_factory=list)
+    # Why the run failed ('' when its last cycle is valid): its last cycle had steps whose
+    # recovery failed, or friction work that is not positive (Simulation.close_cycle).
+    failure_reason: str = ''
+    failed_steps: int = 0
 
     def to_json_dict(self):
         """Return the JSON layout of `skirt sim --json` (NaN becomes null)."""
@@ -31,6 +37,8 @@ class RunResult:
             return None if not np.isfinite(v) else v
         return {
             'converged': bool(self.converged),
+            'failure_reason': self.failure_reason,
+            'failed_steps': int(self.failed_steps),
             'steps_per_second': self.steps_per_second,
             'cycles': [{k: (int(c.cycle) if k == 'cycle' else clean(getattr(c, k)))
                         for k in CYCLE_KEYS} | {'periodic': bool(c.periodic)}
@@ -46,7 +54,10 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
     Run whole cycles of 720 deg at constant speed; stop after `cycles` or once periodic.
 
     pressure has pressure_pa(crank_angle_deg); until_periodic stops at the first
-    cycle whose periodic flag is set, or after solver.max_cycles.
+    cycle whose periodic flag is set, or after solver.max_cycles. The run also
+    stops after MAX_BAD_CYCLES cycles in a row that went bad (failed steps): the
+    stepper then finds no physical solution of the design. A bad cycle is never
+    periodic (Simulation.close_cycle), so a converged run ends on a valid cycle.
     """
     sim = simulation or Simulation.from_config(config)
     speed = float(speed_rpm or config.engine.speed_rpm)
@@ -56,6 +67,7 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
     result = RunResult(converged=False, steps_per_second=0.0)
     t0, n_done = time.perf_counter(), 0
     current = []
+    bad_in_a_row = 0
     for cycle in range(max_cycles):
         current = []
         for k in range(n_steps):
@@ -72,11 +84,16 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
             result.cycles.append(summary)
             if on_cycle is not None:
                 on_cycle(summary)
+            result.failure_reason = sim.cycle_failure_reason
             if until_periodic and summary.periodic:
                 result.converged = True
                 break
+            bad_in_a_row = bad_in_a_row + 1 if result.failure_reason else 0
+            if bad_in_a_row >= MAX_BAD_CYCLES:
+                break
     else:
         result.converged = bool(result.cycles and result.cycles[-1].periodic)
+    result.failed_steps = sim.failed_steps
     result.last_cycle = current
     wall = time.perf_counter() - t0
     result.steps_per_second = n_done / wall if wall > 0 else float('inf')

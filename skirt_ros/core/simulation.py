@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from skirt_ros.core import dynamics, friction, newton_kernel, step_kernels, substep_kernel
+from skirt_ros.core import dynamics, friction, guards, newton_kernel, step_kernels
+from skirt_ros.core import substep_kernel
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import axial_profile_m, SkirtGrid
@@ -31,6 +32,15 @@ from skirt_ros.core.rheology import oil_temperature_c
 
 # Relative 2-norm error of the elastic modes kept when a dense compliance is coupled.
 MODAL_ERROR = 1e-2
+# Largest relative film change of one Newton step (trust region), and the smaller one of
+# the recovery's last tries (docs/SOLVER.md, "Guards and recovery").
+TRUST_RATIO = 0.5
+RECOVERY_TRUST_RATIO = 0.2
+# The tries of a step that is not accepted: (sub-step factor, trust ratio, restart the
+# BDF2 history from the last good state). The last two also double max_iterations.
+RECOVERY = ((1, TRUST_RATIO, False), (2, TRUST_RATIO, False), (4, TRUST_RATIO, False),
+            (8, TRUST_RATIO, False), (8, RECOVERY_TRUST_RATIO, False),
+            (8, RECOVERY_TRUST_RATIO, True))
 
 
 class Simulation:
@@ -84,7 +94,8 @@ class Simulation:
             eccentricity_tolerance_m=solver.eccentricity_tolerance * pis.radial_clearance_m,
             max_iterations=solver.max_iterations,
             switch_tolerance=10.0 * solver.pressure_tolerance,
-            superposition_steps=solver.superposition_steps)
+            superposition_steps=solver.superposition_steps,
+            min_film_m=guards.min_film_m(config.contact), trust_ratio=TRUST_RATIO)
         # Work done so far, for benchmarks: band factorisations, exact land solves and
         # sub-steps (indices newton_kernel.FACTORIZATIONS, LAND_SOLVES, SUBSTEPS).
         self.solver_counts = np.zeros(3, dtype=np.int64)
@@ -144,10 +155,25 @@ class Simulation:
         self._previous_cycle = None
         self._summary = None
         self.last = None
+        self._good = None        # fields of the last accepted step (the state to go back to)
+        self.failed_steps = 0    # steps whose recovery failed, since the reset
+        self._cycle_failed = 0   # of them in the cycle being stepped
+        self.cycle_failure_reason = ''   # why the last closed cycle is not valid ('' if it is)
 
     # ------------------------------------------------------------------------ stepping
     def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):
-        """Advance to crank_angle_deg; return the StepResult there."""
+        """
+        Advance to crank_angle_deg; return the StepResult there.
+
+        Any advance is safe: one larger than solver.step_deg is cut into pieces of
+        at most step_deg (the cylinder pressure interpolated linearly between the
+        two samples). Each piece is accepted only when it converged and its state
+        passes the physical guards (core/guards.py); otherwise it is redone
+        (RECOVERY). When every try fails the stepper returns to the last good state
+        (held at the new crank angle, BDF2 history restarted), and the result says
+        so: converged = False and a short failure_reason. A failed state is never
+        the start of the next step.
+        """
         phi = float(crank_angle_deg) % 720.0
         if not (math.isfinite(cylinder_pressure_pa) and math.isfinite(speed_rpm)
                 and speed_rpm > 0):
@@ -166,26 +192,117 @@ class Simulation:
             self.close_cycle()
         t0 = time.perf_counter()
         p_prev = cylinder_pressure_pa if self._pressure_pa is None else self._pressure_pa
-        n_sub = self._substeps(prev, d_phi)
-        saved = self._snapshot()
-        iterations = 0
-        # A step that does not converge, or whose error estimate is above the tolerance,
-        # is redone with twice the sub-steps (up to 8 times).
-        for attempt in range(4):
-            state, its, converged = self._advance(prev, d_phi, p_prev, cylinder_pressure_pa,
-                                                  speed_rpm, n_sub * 2 ** attempt)
+        n_pieces = max(1, math.ceil(d_phi / step_deg - 1e-9))
+        iterations, reason, state = 0, '', None
+        for i in range(n_pieces):
+            f0, f1 = i / n_pieces, (i + 1) / n_pieces
+            state, its, reason = self._advance_checked(
+                prev + d_phi * f0, d_phi / n_pieces, p_prev + (cylinder_pressure_pa - p_prev) * f0,
+                p_prev + (cylinder_pressure_pa - p_prev) * f1, speed_rpm)
             iterations += its
-            if converged:
+            if reason:
                 break
-            if attempt < 3:
-                self._restore(saved)
+        if reason:
+            state = self._hold_last_good(phi, speed_rpm)
+            self.failed_steps += 1
+            self._cycle_failed += 1
         self.crank_angle_deg = phi
         self._pressure_pa = cylinder_pressure_pa
         result = self._result(state, phi, cylinder_pressure_pa, speed_rpm, iterations,
-                              converged, time.perf_counter() - t0)
+                              not reason, time.perf_counter() - t0)
+        result.failure_reason = reason
+        if not reason:
+            self._good = state
         self._cycle_steps.append(result)
         self.last = result
         return result
+
+    def _advance_checked(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm):
+        """
+        Advance one piece of at most step_deg, redone until it is accepted (RECOVERY).
+
+        Returns (state, iterations, failure reason); '' when accepted. A rejected
+        piece leaves the stepper in the state it started from.
+        """
+        n_sub = self._substeps(prev_deg, d_phi)
+        saved = self._snapshot()
+        iterations, reason, state = 0, '', None
+        for attempt, (factor, trust, restart) in enumerate(RECOVERY):
+            if attempt:
+                self._restore(saved)
+            if restart:     # backward Euler from the last good state: no BDF2 history
+                self._history, self._fields, self._points = None, [], []
+            settings = self._settings if trust == TRUST_RATIO else self._settings._replace(
+                trust_ratio=trust, max_iterations=2 * self._settings.max_iterations)
+            try:
+                state, its, converged, e_path = self._advance(
+                    prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub * factor, settings)
+            except ArithmeticError as err:     # numba raises ZeroDivisionError as Python does
+                iterations, reason = iterations + 1, f'solver error ({type(err).__name__})'
+                continue
+            iterations += its
+            reason = self._unphysical(state, e_path)
+            if not reason and not converged:
+                reason = f'not converged ({n_sub * factor} sub-steps)'
+            if not reason:
+                return state, iterations, ''
+        self._restore(saved)
+        return state, iterations, reason
+
+    def _unphysical(self, state, e_path):
+        """Return why an advance's end state (and its sub-steps' e) is not physical, or ''."""
+        e_limits = guards.eccentricity_limits_m(
+            self.config.piston.radial_clearance_m, self.profile_m, self.elastic_m,
+            self._settings.min_film_m)
+        if not np.all(np.isfinite(e_path)):
+            return 'non-finite eccentricity'
+        e_max = np.max(np.abs(e_path), axis=0)
+        if e_max[0] > e_limits[0] or e_max[1] > e_limits[1]:
+            return (f'eccentricity ({e_max[0] * 1e6:.3g}, {e_max[1] * 1e6:.3g}) um outside the '
+                    f'gap ({e_limits[0] * 1e6:.3g}, {e_limits[1] * 1e6:.3g}) um')
+        h, p, theta, p_c = state['h'], state['p'], state['theta'], state['p_c']
+        fields_ok = all(np.all(np.isfinite(a)) for a in (h, p, theta, p_c))
+        if not fields_ok or not np.all(np.isfinite(state['friction'])):
+            return 'non-finite fields'
+        h_min = float(np.min(h))
+        if h_min < self._settings.min_film_m:
+            return (f'film {h_min * 1e6:.3g} um below {self._settings.min_film_m * 1e6:.3g} um '
+                    '(waviness flattened)')
+        u_piston = float(state['kin'].piston_speed_m_s)
+        couette = float(np.sum(self.wf_force * (state['mu'] * -u_piston) * theta / h))
+        trial = StepResult(
+            piston_speed_m_s=u_piston, friction_force_n=float(state['friction'][0]),
+            contact_friction_force_n=float(state['friction'][4]), moft_m=h_min,
+            max_hydrodynamic_pressure_pa=float(np.max(p)),
+            max_contact_pressure_pa=float(np.max(p_c)),
+            contact_load_n=2.0 * float(np.sum(p_c * self.grid.node_area_m2)),
+            eccentricity_top_m=float(self.e[0]), eccentricity_bottom_m=float(self.e[1]),
+            tilt_rad=float((self.e[1] - self.e[0]) / self.config.piston.skirt_length_m),
+            film_thickness_m=h, hydrodynamic_pressure_pa=p, fill_fraction=theta,
+            contact_pressure_pa=p_c)
+        return guards.failure_reason(
+            trial, couette_friction_n=couette, min_film=self._settings.min_film_m,
+            e_limits=e_limits, skirt_length_m=self.config.piston.skirt_length_m,
+            land_area_m2=self._land_area_m2)
+
+    def _hold_last_good(self, phi, speed_rpm):
+        """
+        Return to the last good state, held at crank angle phi; return its fields.
+
+        The BDF2 history and the set predictions restart (backward Euler next),
+        since the held state does not lie on the time line they assume. Before any
+        good step the good state is the centred piston at rest with a full film.
+        """
+        self._history, self._fields, self._points = None, [], []
+        if self._good is None:
+            _, last = self._loads([phi], [self._pressure_pa or 0.0], speed_rpm)
+            h = self._film(self.e)
+            p_c = self.contact.pressure_pa(h)
+            zero = np.zeros(h.shape)
+            last.update({'h': h, 'p': zero, 'theta': np.ones(h.shape), 'p_c': p_c,
+                         'friction': (0.0,) * 5})
+            self._good = last
+        return self._good
 
     def _substeps(self, prev_deg, d_phi):
         """Sub-steps of the step from prev_deg over d_phi: finer where it meets the window."""
@@ -199,8 +316,12 @@ class Simulation:
                 return solver.firing_substeps
         return solver.substeps
 
-    def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub):
-        """Advance d_phi from prev_deg in n_sub sub-steps; return (last state, iterations, ok)."""
+    def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub, settings):
+        """
+        Advance d_phi from prev_deg in n_sub sub-steps with the Newton's settings.
+
+        Returns (last state, iterations, converged, e after each sub-step).
+        """
         dt = math.radians(d_phi) / omega_rad_s(speed_rpm) / n_sub
         fractions = [k / n_sub for k in range(1, n_sub + 1)]
         phi_deg = [(prev_deg + d_phi * f) % 720.0 for f in fractions]
@@ -212,7 +333,7 @@ class Simulation:
             modes = self._no_modes
         after, fields, e_path, iterations, converged = substep_kernel.advance(
             self._motion(), loads, dt, self.mass, self._h_rigid_m, self.dh_de,
-            np.ascontiguousarray(modes[0]), modes[1], self._skirt, self._settings, self.sets,
+            np.ascontiguousarray(modes[0]), modes[1], self._skirt, settings, self.sets,
             self.solver_counts)
         self._set_motion(after, modes[0])
         for e in e_path:
@@ -220,7 +341,7 @@ class Simulation:
         h, p, theta, p_c, f = fields
         last.update({'h': h, 'p': p, 'theta': theta, 'p_c': p_c,
                      'friction': (f[0], f[1], f[2], f[3], f[4])})
-        return last, int(iterations), bool(converged)
+        return last, int(iterations), bool(converged), e_path
 
     def _loads(self, phi_deg, p_cyl, speed_rpm):
         """
@@ -299,12 +420,13 @@ class Simulation:
         sets = self.sets.copy()
         amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
         return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
-                self.elastic_m.copy(), amplitudes, list(self._points), list(self._fields))
+                self.elastic_m.copy(), amplitudes, list(self._points), list(self._fields),
+                self.solver_counts.copy())
 
     def _restore(self, saved):
         """Return to a snapshot."""
         (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
-         self.modal_amplitudes_m, points, fields) = saved
+         self.modal_amplitudes_m, points, fields, _) = saved
         self._points, self._fields = list(points), list(fields)
         self.sets = sets.copy()
         self.e, self.e_rate = self.e.copy(), self.e_rate.copy()
@@ -400,22 +522,35 @@ class Simulation:
         ecc = {s.crank_angle_deg: (s.eccentricity_top_m, s.eccentricity_bottom_m)
                for s in steps}
         residual = float('nan')
+        # A cycle that went bad (a failed step, or no positive friction work) is not
+        # periodic and is no reference for the next one.
+        fmep = work / self.config.engine.displacement_m3
+        mean_power = float(np.mean([s.power_loss_w for s in steps]))
+        reason = ''
+        if self._cycle_failed:
+            failed = [s.failure_reason for s in steps if s.failure_reason]
+            reason = f'{self._cycle_failed} failed steps (first: {failed[0]})'
+        elif not (fmep > 0.0 and mean_power > 0.0):
+            reason = f'friction work not positive (FMEP {fmep:.4g} Pa)'
+        self.cycle_failure_reason = reason
+        self._cycle_failed = 0
+        if reason:
+            self._previous_cycle = None
         common = sorted(set(ecc) & set(self._previous_cycle or ()))
         if common:
             diff = [abs(a - b) for phi in common
                     for a, b in zip(ecc[phi], self._previous_cycle[phi])]
             residual = max(diff) / self.config.piston.radial_clearance_m
-        self._previous_cycle = ecc
+        self._previous_cycle = None if reason else ecc
         self._summary = CycleSummary(
             cycle=self.cycle, speed_rpm=float(np.mean([s.speed_rpm for s in steps])),
-            fmep_pa=work / self.config.engine.displacement_m3, friction_work_j=work,
-            mean_power_loss_w=float(np.mean([s.power_loss_w for s in steps])),
+            fmep_pa=fmep, friction_work_j=work, mean_power_loss_w=mean_power,
             min_moft_m=float(moft.min()),
             min_moft_crank_angle_deg=float(steps[int(np.argmin(moft))].crank_angle_deg),
             max_hydrodynamic_pressure_pa=float(max(s.max_hydrodynamic_pressure_pa
                                                    for s in steps)),
             max_contact_pressure_pa=float(max(s.max_contact_pressure_pa for s in steps)),
             periodic_residual=residual,
-            periodic=bool(residual <= self.config.solver.periodic_tolerance))
+            periodic=bool(not reason and residual <= self.config.solver.periodic_tolerance))
         self._cycle_steps = []
         self.cycle += 1

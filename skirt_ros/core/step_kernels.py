@@ -20,7 +20,11 @@ def film_m(h_base, x, g):
 
 @njit(cache=True)
 def film_change_ratio(delta, g, h):
-    """Largest |sum_j delta_j g_j| / h over the nodes: the relative film change of a step."""
+    """
+    Largest |sum_j delta_j g_j| / h over the nodes: the relative film change of a step.
+
+    Infinite where h <= 0: relative to no gap, any change is too large.
+    """
     n_s, n_c = h.shape
     ratio = 0.0
     for i in range(n_s):
@@ -28,6 +32,10 @@ def film_change_ratio(delta, g, h):
             dh = 0.0
             for k in range(delta.shape[0]):
                 dh += delta[k] * g[k, i, j]
+            if not h[i, j] > 0.0:
+                if dh != 0.0:
+                    return np.inf
+                continue
             ratio = max(ratio, abs(dh) / h[i, j])
     return ratio
 

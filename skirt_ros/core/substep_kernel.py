@@ -83,21 +83,25 @@ def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt,
                     loads.ext_moment_nm[k], loads.mu_pa_s[k], loads.u_liner_m_s[k],
                     loads.contact_shear[k], loads.tan_conrod[k], 1.0 / dt, a0, dt, modes,
                     compliance)
-        # Start from the rates extrapolated linearly, else the last rates, else rest.
-        n_starts = 3 if has_history else 2
+        # Start from the rates extrapolated linearly, else the last rates, else rest, else
+        # the rates that hold the piston where it is (e stays e). The last is the hold
+        # point: solve_substep pulls the other starts toward it so that no film node
+        # closes by more than settings.trust_ratio of its last accepted gap.
+        n_starts = 4 if has_history else 3
         starts = np.empty((n_starts, n_x))
         for i in range(n_starts):
             starts[i] = x_last
         if has_history:
             starts[0, :2] = 2.0 * rate - rate_old
-        starts[n_starts - 1, :2] = 0.0
+        starts[n_starts - 2, :2] = 0.0
+        starts[n_starts - 1, :2] = (e - e_hist) * (a0 / dt)
         # The fields extrapolated from the last two sub-steps predict the cavitated sets.
         if n_fields == 2:
             w2 = dt / dt1
             p_guess, th_guess = p1 + w2 * (p1 - p0), th1 + w2 * (th1 - th0)
         else:
             p_guess, th_guess = h_base, h_base
-        _, x, state, it, ok = solve_substep(starts, n_starts - 2, case, skirt, settings, sets,
+        _, x, state, it, ok = solve_substep(starts, n_starts - 1, case, skirt, settings, sets,
                                             counters, p_guess, th_guess, n_fields == 2,
                                             work)
         iterations += it

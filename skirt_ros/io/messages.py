@@ -12,6 +12,7 @@ from skirt_ros.core.results import CYCLE_SCALAR_NAMES
 from skirt_ros.core.results import CycleSummary
 from skirt_ros.core.results import FIELD_ARRAY_NAMES
 from skirt_ros.core.results import STATE_SCALAR_NAMES
+from skirt_ros.core.results import STATE_TEXT_NAMES
 from skirt_ros.core.results import StepResult
 
 COORDINATE_NAMES = ('axial_position_m', 'theta_rad')
@@ -20,7 +21,7 @@ NS_PER_S = 1_000_000_000
 # rosidl field type -> Python type its generated setter accepts (numpy scalars are refused).
 _PY_TYPES = {'boolean': bool, 'double': float, 'float': float,
              'uint8': int, 'uint16': int, 'uint32': int, 'uint64': int,
-             'int8': int, 'int16': int, 'int32': int, 'int64': int}
+             'int8': int, 'int16': int, 'int32': int, 'int64': int, 'string': str}
 
 
 def _casts(msg_type, names):
@@ -29,7 +30,7 @@ def _casts(msg_type, names):
     return {name: _PY_TYPES[types[name]] for name in names}
 
 
-_STATE_CASTS = _casts(SkirtState, STATE_SCALAR_NAMES)
+_STATE_CASTS = _casts(SkirtState, STATE_SCALAR_NAMES + STATE_TEXT_NAMES)
 _CYCLE_CASTS = _casts(CycleSummaryMsg, CYCLE_SCALAR_NAMES)
 
 
@@ -53,7 +54,7 @@ def _header(msg, stamp, frame_id):
 
 
 def step_to_state_msg(result: StepResult, stamp, frame_id='') -> SkirtState:
-    """Build a SkirtState from a StepResult's scalars, stamped with stamp."""
+    """Build a SkirtState from a StepResult's scalars and texts, stamped with stamp."""
     msg = _header(SkirtState(), stamp, frame_id)
     for name, cast in _STATE_CASTS.items():
         setattr(msg, name, cast(getattr(result, name)))
@@ -97,7 +98,7 @@ def cycle_to_msg(summary: CycleSummary, stamp, frame_id='') -> CycleSummaryMsg:
 
 
 def state_msg_to_dict(msg):
-    """Return a SkirtState's scalars (less header) by StepResult field name."""
+    """Return a SkirtState's scalars and texts (less header) by StepResult field name."""
     return {name: cast(getattr(msg, name)) for name, cast in _STATE_CASTS.items()}
 
 

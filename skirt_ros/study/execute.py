@@ -48,6 +48,8 @@ class CaseResult:
     fields: dict = None
     wall_s: float = 0.0
     from_cache: bool = False
+    # Why the run failed ('' if it did not): the stepper found no physical state (issue 14).
+    failure_reason: str = ''
 
     @property
     def summary(self):
@@ -75,7 +77,7 @@ def run_case(case):
         fields['theta_rad'] = np.asarray(steps[0].theta_rad, dtype=float)
     return CaseResult(key=case.key(), label=case.label, converged=run.converged,
                       cycles=[asdict(c) for c in run.cycles], series=series, fields=fields,
-                      wall_s=time.perf_counter() - t0)
+                      wall_s=time.perf_counter() - t0, failure_reason=run.failure_reason)
 
 
 def default_jobs():
@@ -197,6 +199,10 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
         case = missing[k]
         if error is not None:
             failures.append(f'{case.label}: {type(error).__name__}: {error}')
+            progress.done(case.label, failed=True)
+            continue
+        if result.failure_reason:   # the solver failed clearly: reported, never cached
+            failures.append(f'{case.label}: solver failed: {result.failure_reason}')
             progress.done(case.label, failed=True)
             continue
         if result.key != case.key():

@@ -13,6 +13,7 @@ from skirt_ros.core.results import CYCLE_SCALAR_NAMES
 from skirt_ros.core.results import CycleSummary
 from skirt_ros.core.results import FIELD_ARRAY_NAMES
 from skirt_ros.core.results import STATE_SCALAR_NAMES
+from skirt_ros.core.results import STATE_TEXT_NAMES
 from skirt_ros.core.results import StepResult
 from skirt_ros.io import messages
 
@@ -31,6 +32,7 @@ def distinct_step():
     for i, f in enumerate(dataclasses.fields(StepResult)):
         if f.name in STATE_SCALAR_NAMES:
             values[f.name] = {int: 1000 + i, bool: False}.get(f.type, 0.5 + 1.25 * i)
+    values['failure_reason'] = 'film 0.01 um below 0.07 um'
     values['axial_position_m'] = np.linspace(0.0, 0.0338, N_AXIAL)
     values['theta_rad'] = rng.uniform(-1.0, 4.0, N_CIRC)
     for name in FIELD_ARRAY_NAMES:
@@ -40,11 +42,12 @@ def distinct_step():
 
 def test_message_fields_equal_dataclass_fields():
     step_names = {f.name for f in dataclasses.fields(StepResult)}
-    assert msg_names(SkirtState) == set(STATE_SCALAR_NAMES)
+    assert msg_names(SkirtState) == set(STATE_SCALAR_NAMES) | set(STATE_TEXT_NAMES)
+    assert not set(STATE_SCALAR_NAMES) & set(STATE_TEXT_NAMES)
     assert msg_names(FilmField) == \
         set(FIELD_ARRAY_NAMES) | set(messages.COORDINATE_NAMES) | FILM_HEADER_NAMES
-    assert step_names == set(STATE_SCALAR_NAMES) | set(FIELD_ARRAY_NAMES) | \
-        set(messages.COORDINATE_NAMES)
+    assert step_names == set(STATE_SCALAR_NAMES) | set(STATE_TEXT_NAMES) | \
+        set(FIELD_ARRAY_NAMES) | set(messages.COORDINATE_NAMES)
     assert msg_names(CycleSummaryMsg) == set(CYCLE_SCALAR_NAMES)
     assert {f.name for f in dataclasses.fields(CycleSummary)} == set(CYCLE_SCALAR_NAMES)
 
@@ -64,9 +67,10 @@ def test_state_round_trip_keeps_every_scalar_and_the_stamp():
     assert messages.time_to_ns(msg.header.stamp) == 42_000_000_007
     assert msg.header.frame_id == 'skirt'
     back = messages.state_msg_to_dict(msg)
-    assert back == {name: getattr(step, name) for name in STATE_SCALAR_NAMES}
+    assert back == {name: getattr(step, name) for name in STATE_SCALAR_NAMES + STATE_TEXT_NAMES}
     assert len(set(back.values())) == len(back)  # distinct values: no field copied to another
     assert type(back['cycle']) is int and type(back['converged']) is bool
+    assert back['failure_reason'] == 'film 0.01 um below 0.07 um'
 
 
 def test_state_accepts_numpy_scalars():
@@ -108,7 +112,7 @@ def test_step_result_rebuilt_from_both_messages():
     stamp = messages.time_from_ns(9)
     rebuilt = StepResult(**messages.state_msg_to_dict(messages.step_to_state_msg(step, stamp)),
                          **messages.film_msg_to_arrays(messages.step_to_film_msg(step, stamp)))
-    for name in STATE_SCALAR_NAMES:
+    for name in STATE_SCALAR_NAMES + STATE_TEXT_NAMES:
         assert getattr(rebuilt, name) == getattr(step, name)
     np.testing.assert_allclose(rebuilt.hydrodynamic_pressure_pa, step.hydrodynamic_pressure_pa,
                                rtol=6e-8)

@@ -20,7 +20,9 @@ def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
     out = tmp_path / 'sim.json'
     assert main(['sim', '--cycles', '2', '--quiet', '--json', str(out)] + COARSE) == 0
     data = json.loads(out.read_text())
-    assert set(data) == {'converged', 'steps_per_second', 'cycles', 'last_cycle'}
+    assert set(data) == {'converged', 'failure_reason', 'failed_steps', 'steps_per_second',
+                         'cycles', 'last_cycle'}
+    assert (data['failure_reason'], data['failed_steps']) == ('', 0)
     assert [c['cycle'] for c in data['cycles']] == [0, 1]
     assert set(data['cycles'][0]) == set(CYCLE_KEYS) | {'periodic'}
     assert set(data['last_cycle']) == set(LAST_CYCLE_KEYS)

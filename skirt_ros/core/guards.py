@@ -1,0 +1,96 @@
+"""
+Physical guards of an accepted crank step (issue 14): a state outside them never carries on.
+
+Simulation.step accepts a step only when its state is physical; otherwise the
+step is redone (more sub-steps, a smaller trust region) and, if it still fails,
+the stepper returns to the last good state and reports the failure's reason.
+The bounds, and why they are where they are:
+
+- Film: h >= MIN_FILM_FRACTION * Omega at every node. h = 0 means the mean
+  planes of the wavy surfaces meet, so the waviness is flattened over its whole
+  height; the contact correlations (MODEL 6) are fits for 0 <= delta = Omega - h
+  <= Omega and say nothing beyond. The land solve floors the film at
+  reynolds.H_FLOOR_M (1 nm), and a "solution" below zero film is an artefact of
+  that floor (squeeze pressures of 1e2-1e12 MPa on a 1 nm gap).
+- Eccentricities and tilt: each end of the skirt may move at most as far as its
+  gap allows, |e| <= c + q(y) + max h_e(y) - h_min; the tilt follows from the two.
+- Pressures and loads: finite, p >= 0, and below MAX_PRESSURE_PA (an order of
+  magnitude above the hardness of a piston aluminium alloy, ~1 GPa), so the
+  loads are bounded by MAX_PRESSURE_PA times the land area.
+- Friction: the parts that dissipate by themselves oppose the sliding: the
+  boundary part -C_f sgn(U) P_c and the film's Couette part mu U theta / h
+  (it turns with the sliding only where h < 0). The Poiseuille shear
+  -(h/2) dp/dy may push either way near the dead centres, so the power of a
+  single step is not bounded below; a cycle's friction work (FMEP) and mean
+  power loss must be positive (Simulation.close_cycle).
+"""
+
+import math
+
+import numpy as np
+
+# Thinnest film of an accepted step, as a fraction of the wave height Omega.
+MIN_FILM_FRACTION = 0.02
+# Largest hydrodynamic or contact pressure of an accepted step [Pa].
+MAX_PRESSURE_PA = 1e10
+
+
+def min_film_m(contact_cfg):
+    """Thinnest film an accepted step may have [m] (MIN_FILM_FRACTION of the wave height)."""
+    return MIN_FILM_FRACTION * float(contact_cfg.wave_height_m)
+
+
+def eccentricity_limits_m(clearance_m, profile_m, elastic_m, min_film):
+    """
+    Largest |e_t| and |e_b| the gap allows [m]: clearance + profile + deformation - floor.
+
+    profile_m (n_axial,): barrel profile; elastic_m (n_axial, n_c): the
+    deformation of the skirt (positive away from the liner).
+    """
+    ends = []
+    for row in (0, -1):
+        opening = float(np.max(elastic_m[row])) if elastic_m.size else 0.0
+        ends.append(clearance_m + float(profile_m[row]) + max(opening, 0.0) - min_film)
+    return tuple(ends)
+
+
+def failure_reason(result, *, couette_friction_n, min_film, e_limits, skirt_length_m,
+                   land_area_m2):
+    """
+    Return why a StepResult is not physical ('' when it is).
+
+    couette_friction_n: the film's Couette friction force (mu U theta / h summed);
+    land_area_m2: area of both lands (the whole skirt), which bounds the loads.
+    """
+    scalars = (result.friction_force_n, result.power_loss_w, result.moft_m,
+               result.max_hydrodynamic_pressure_pa, result.max_contact_pressure_pa,
+               result.contact_load_n, result.eccentricity_top_m, result.eccentricity_bottom_m)
+    if not all(math.isfinite(v) for v in scalars):
+        return 'non-finite state'
+    for name in ('film_thickness_m', 'hydrodynamic_pressure_pa', 'fill_fraction',
+                 'contact_pressure_pa'):
+        if not np.all(np.isfinite(getattr(result, name))):
+            return f'non-finite {name}'
+    if result.moft_m < min_film:
+        return (f'film {result.moft_m * 1e6:.3g} um below the bound {min_film * 1e6:.3g} um '
+                '(waviness flattened)')
+    e_top, e_bottom = result.eccentricity_top_m, result.eccentricity_bottom_m
+    if abs(e_top) > e_limits[0] or abs(e_bottom) > e_limits[1]:
+        return (f'eccentricity ({e_top * 1e6:.3g}, {e_bottom * 1e6:.3g}) um outside the gap '
+                f'({e_limits[0] * 1e6:.3g}, {e_limits[1] * 1e6:.3g}) um')
+    tilt_limit = (e_limits[0] + e_limits[1]) / skirt_length_m
+    if abs(result.tilt_rad) > tilt_limit:
+        return f'tilt {result.tilt_rad:.3g} rad outside {tilt_limit:.3g} rad'
+    p_max = max(result.max_hydrodynamic_pressure_pa, result.max_contact_pressure_pa)
+    if p_max > MAX_PRESSURE_PA:
+        return f'pressure {p_max / 1e6:.4g} MPa above {MAX_PRESSURE_PA / 1e6:.4g} MPa'
+    if np.min(result.hydrodynamic_pressure_pa) < -1e-6 * max(p_max, 1.0):
+        return 'negative film pressure'
+    if not 0.0 <= result.contact_load_n <= MAX_PRESSURE_PA * land_area_m2:
+        return f'contact load {result.contact_load_n:.4g} N out of bounds'
+    u = result.piston_speed_m_s
+    if result.contact_friction_force_n * u > 0.0:
+        return 'contact friction along the sliding'
+    if couette_friction_n * u > 0.0:
+        return 'film (Couette) friction along the sliding'
+    return ''
