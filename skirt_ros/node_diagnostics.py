@@ -72,8 +72,9 @@ def solver_status(stats):
         return _status('solver', WARN, f'falling behind: {stats["steps_dropped_in_period"]} '
                        'steps dropped', values)
     if stats['not_converged_in_period']:
-        return _status('solver', WARN, f'{stats["not_converged_in_period"]} steps not '
-                       'converged', values)
+        # A failed step: the solver went back to its last physical state (issue 14).
+        return _status('solver', ERROR, f'{stats["not_converged_in_period"]} steps failed '
+                       f'({stats.get("last_failure_reason", "")})', values)
     return _status('solver', OK, 'stepping' if stats['steps_solved'] else 'waiting', values)
 
 

@@ -284,7 +284,7 @@ class SkirtSolverNode(Node):
             'cycles_skipped': self.queue.cycles_skipped,
             'resyncs': st.resyncs, 'lag_s': lag_s, 'last_solver_time_s': w.last_solver_time_s,
             'not_converged': w.not_converged, 'solver_errors': w.errors,
-            'last_error': w.last_error,
+            'last_error': w.last_error, 'last_failure_reason': w.last_failure_reason,
             'steps_dropped_in_period': self.queue.steps_dropped - prev['dropped'],
             'solver_errors_in_period': w.errors - prev['errors'],
             'not_converged_in_period': w.not_converged - prev['not_converged'],

@@ -21,6 +21,7 @@ class SolverWorker:
         self.on_error = on_error
         self.steps_solved = 0
         self.not_converged = 0
+        self.last_failure_reason = ''   # of the last step that did not converge (issue 14)
         self.errors = 0
         self.last_error = ''
         self.last_solver_time_s = 0.0
@@ -75,6 +76,9 @@ class SolverWorker:
             self.last_solver_time_s = time.perf_counter() - t0
             self.steps_solved += 1
             self.not_converged += not result.converged
+            if not result.converged:
+                self.last_failure_reason = (f'step at {request.crank_angle_deg:g} deg: '
+                                            f'{result.failure_reason}')
             self.last_stamp_ns = request.stamp_ns
             if summary is not None:
                 self.cycle_summaries += 1

@@ -11,8 +11,11 @@ from skirt_ros.core.simulation import Simulation
 LAST_CYCLE_KEYS = ('crank_angle_deg', 'friction_force_n', 'power_loss_w', 'moft_m',
                    'max_hydrodynamic_pressure_pa', 'eccentricity_top_m',
                    'eccentricity_bottom_m', 'viscosity_pa_s', 'oil_temperature_c')
-# Cycles in a row with failed steps after which a run stops.
+# Cycles in a row with failed steps, or failed steps in all, after which a run stops: the
+# stepper then finds no physical state of the design (and each failed step costs ~1000
+# Newton iterations of recovery).
 MAX_BAD_CYCLES = 2
+MAX_FAILED_STEPS = 12
 CYCLE_KEYS = ('cycle', 'fmep_pa', 'mean_power_loss_w', 'friction_work_j', 'min_moft_m',
               'max_hydrodynamic_pressure_pa', 'max_contact_pressure_pa', 'periodic_residual')
 
@@ -55,9 +58,10 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
 
     pressure has pressure_pa(crank_angle_deg); until_periodic stops at the first
     cycle whose periodic flag is set, or after solver.max_cycles. The run also
-    stops after MAX_BAD_CYCLES cycles in a row that went bad (failed steps): the
-    stepper then finds no physical solution of the design. A bad cycle is never
-    periodic (Simulation.close_cycle), so a converged run ends on a valid cycle.
+    stops after MAX_BAD_CYCLES cycles in a row that went bad, or MAX_FAILED_STEPS
+    failed steps (the cycle then closes where it stopped): the stepper finds no
+    physical solution of the design. A bad cycle is never periodic
+    (Simulation.close_cycle), so a converged run ends on a valid cycle.
     """
     sim = simulation or Simulation.from_config(config)
     speed = float(speed_rpm or config.engine.speed_rpm)
@@ -77,6 +81,8 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
             n_done += 1
             if on_step is not None:
                 on_step(step)
+            if sim.failed_steps >= MAX_FAILED_STEPS:
+                break
         # The cycle closes when the next step wraps; step to 720 = 0 of the next cycle.
         sim.close_cycle()
         summary = sim.pop_cycle_summary()
@@ -89,7 +95,7 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
                 result.converged = True
                 break
             bad_in_a_row = bad_in_a_row + 1 if result.failure_reason else 0
-            if bad_in_a_row >= MAX_BAD_CYCLES:
+            if bad_in_a_row >= MAX_BAD_CYCLES or sim.failed_steps >= MAX_FAILED_STEPS:
                 break
     else:
         result.converged = bool(result.cycles and result.cycles[-1].periodic)

@@ -194,14 +194,16 @@ class Simulation:
         p_prev = cylinder_pressure_pa if self._pressure_pa is None else self._pressure_pa
         n_pieces = max(1, math.ceil(d_phi / step_deg - 1e-9))
         iterations, reason, state = 0, '', None
+        piece = d_phi / n_pieces
         for i in range(n_pieces):
             f0, f1 = i / n_pieces, (i + 1) / n_pieces
             state, its, reason = self._advance_checked(
-                prev + d_phi * f0, d_phi / n_pieces, p_prev + (cylinder_pressure_pa - p_prev) * f0,
+                prev + piece * i, piece, p_prev + (cylinder_pressure_pa - p_prev) * f0,
                 p_prev + (cylinder_pressure_pa - p_prev) * f1, speed_rpm)
             iterations += its
             if reason:
                 break
+            self._good = state
         if reason:
             state = self._hold_last_good(phi, speed_rpm)
             self.failed_steps += 1
@@ -211,8 +213,6 @@ class Simulation:
         result = self._result(state, phi, cylinder_pressure_pa, speed_rpm, iterations,
                               not reason, time.perf_counter() - t0)
         result.failure_reason = reason
-        if not reason:
-            self._good = state
         self._cycle_steps.append(result)
         self.last = result
         return result
@@ -449,7 +449,10 @@ class Simulation:
             if not isinstance(op, LowRankCompliance):
                 op = LowRankCompliance.from_dense(op.matrix, rel_error=MODAL_ERROR)
             vectors = op.eigenvectors.T.reshape((op.rank,) + self.grid.shape)
-            self._modal = (self.compliance, vectors, op.eigenvalues_m_per_n)
+            # C-contiguous, as the rigid case's empty arrays: the kernels then take the
+            # elastic skirt with the signature compile_kernels compiled (no 5 min compile).
+            self._modal = (self.compliance, np.ascontiguousarray(vectors),
+                           np.ascontiguousarray(op.eigenvalues_m_per_n))
             self.modal_amplitudes_m = vectors.reshape(op.rank, -1) @ self.elastic_m.ravel()
         return self._modal[1], self._modal[2]
 

@@ -34,7 +34,7 @@ def test_a_large_advance_equals_steps_of_at_most_step_deg():
     many = Simulation(cfg)
     many.step(0.0, p0, 1000.0)
     for k in range(1, 61):
-        last = many.step(5.0 * k, p0 + (p1 - p0) * k / 60, 1000.0)
+        last = many.step(5.0 * k, p0 + (p1 - p0) * (k / 60), 1000.0)
     assert jump.converged and jump.failure_reason == ''
     np.testing.assert_array_equal(state_of(one), state_of(many))
     assert jump.friction_force_n == last.friction_force_n
@@ -58,8 +58,10 @@ def test_an_impossible_load_fails_clearly_and_never_carries_on():
     """
     A 2 GPa cylinder pressure (500 x the firing peak) cannot be carried by any film.
 
-    The step reports converged = False with a reason, the stepper keeps its last
-    good state, and the next ordinary step starts from there and converges.
+    The step reports converged = False with a reason, and the stepper keeps its
+    last good state. The next step still sees the spike (its sub-steps
+    interpolate from that sample), the one after starts from the held good
+    state and converges.
     """
     cfg = coarse()
     model = CylinderPressureModel(cfg.engine, cfg.pressure_model)
@@ -71,9 +73,12 @@ def test_an_impossible_load_fails_clearly_and_never_carries_on():
     assert not bad.converged and bad.failure_reason
     np.testing.assert_array_equal(state_of(sim), before)
     assert bad.moft_m == good.moft_m      # the last good fields, flagged, not the failed ones
-    after = sim.step(370.0, float(model.pressure_pa(370.0)), 1000.0)
+    assert 'outside the gap' in bad.failure_reason
+    sim.step(370.0, float(model.pressure_pa(370.0)), 1000.0)
+    np.testing.assert_array_equal(state_of(sim)[:2], before[:2])
+    after = sim.step(375.0, float(model.pressure_pa(375.0)), 1000.0)
     assert after.converged and after.moft_m > guards.min_film_m(cfg.contact)
-    assert sim.failed_steps == 1
+    assert sim.failed_steps == 2
 
 
 def test_a_cycle_with_a_failed_step_is_not_periodic_nor_a_reference():
@@ -134,7 +139,7 @@ def test_a_failed_run_exits_1_with_one_line(tmp_path, capsys):
     """A design without a physical state: exit 1 and a one-line reason, no traceback."""
     argv = ['sim', '--cycles', '1', '--quiet', '--set', 'grid.n_axial=8',
             '--set', 'grid.n_circumferential=5', '--set', 'solver.step_deg=10',
-            '--set', 'pressure_model.heat_release_j=600000']
+            '--set', 'pressure_model.heat_release_j=100000']
     code = main(argv)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1
@@ -143,7 +148,7 @@ def test_a_failed_run_exits_1_with_one_line(tmp_path, capsys):
 
 def test_run_cycles_reports_the_failure_reason():
     """run_cycles carries the failed steps and the cycle's reason."""
-    cfg = coarse(**{'solver.step_deg': 10.0, 'pressure_model.heat_release_j': 600000.0})
+    cfg = coarse(**{'solver.step_deg': 10.0, 'pressure_model.heat_release_j': 100000.0})
     run = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=1)
     assert run.failed_steps > 0 and 'failed steps' in run.failure_reason
     assert not run.converged
