@@ -250,16 +250,18 @@ class Simulation:
         return state, iterations, reason
 
     def _unphysical(self, state, e_path):
-        """Return why an advance's end state (and its sub-steps' e) is not physical, or ''."""
+        """
+        Return why an advance's end state is not physical, or ''.
+
+        The sub-steps before the last are checked by the kernel (film >= min_film_m
+        at every node, finite friction) and here for finite e; their deformation
+        is not kept, so their eccentricities are not compared with the gap.
+        """
         e_limits = guards.eccentricity_limits_m(
             self.config.piston.radial_clearance_m, self.profile_m, self.elastic_m,
             self._settings.min_film_m)
         if not np.all(np.isfinite(e_path)):
             return 'non-finite eccentricity'
-        e_max = np.max(np.abs(e_path), axis=0)
-        if e_max[0] > e_limits[0] or e_max[1] > e_limits[1]:
-            return (f'eccentricity ({e_max[0] * 1e6:.3g}, {e_max[1] * 1e6:.3g}) um outside the '
-                    f'gap ({e_limits[0] * 1e6:.3g}, {e_limits[1] * 1e6:.3g}) um')
         h, p, theta, p_c = state['h'], state['p'], state['theta'], state['p_c']
         fields_ok = all(np.all(np.isfinite(a)) for a in (h, p, theta, p_c))
         if not fields_ok or not np.all(np.isfinite(state['friction'])):
