@@ -1,5 +1,7 @@
 """Issue 14: the stepper never diverges silently (guards, recovery, clear failure, gaps)."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -107,9 +109,10 @@ def test_guard_names_a_film_below_the_bound():
     r = sim.step(0.0, float(model.pressure_pa(0.0)), 1000.0)
     limits = guards.eccentricity_limits_m(cfg.piston.radial_clearance_m, sim.profile_m,
                                           sim.elastic_m, guards.min_film_m(cfg.contact))
-    kwargs = dict(couette_friction_n=-r.piston_speed_m_s, min_film=guards.min_film_m(cfg.contact),
-                  e_limits=limits, skirt_length_m=cfg.piston.skirt_length_m,
-                  land_area_m2=2 * sim.grid.land_area_m2)
+    kwargs = {'couette_friction_n': -r.piston_speed_m_s,
+              'min_film': guards.min_film_m(cfg.contact), 'e_limits': limits,
+              'skirt_length_m': cfg.piston.skirt_length_m,
+              'land_area_m2': sim.grid.land_area_m2}
     assert guards.failure_reason(r, **kwargs) == ''
     r.moft_m = -0.086e-6
     assert 'film -0.086 um below' in guards.failure_reason(r, **kwargs)
@@ -128,7 +131,6 @@ def test_the_issue_reproducers_end_periodic_on_a_coarse_grid(overrides, tmp_path
     argv = ['sim', '--until-periodic', '--quiet', '--json', str(out),
             '--set', 'grid.n_axial=15', '--set', 'grid.n_circumferential=6'] + overrides
     assert main(argv) == 0, capsys.readouterr().err
-    import json
     data = json.loads(out.read_text())
     assert data['converged'] and data['failure_reason'] == ''
     assert min(data['last_cycle']['moft_m']) > 0.0
@@ -152,3 +154,15 @@ def test_run_cycles_reports_the_failure_reason():
     run = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=1)
     assert run.failed_steps > 0 and 'failed steps' in run.failure_reason
     assert not run.converged
+
+
+def test_the_study_marks_a_failed_case_with_its_reason(tmp_path, capsys):
+    """A study case the stepper fails is reported by name with the reason, and not cached."""
+    argv = ['study', 'oils', '--oils', 'SAE-30', '--set', 'grid.n_axial=8',
+            '--set', 'grid.n_circumferential=5', '--set', 'solver.step_deg=20', '--cycles', '1',
+            '--set', 'pressure_model.heat_release_j=100000', '--out', str(tmp_path / 'out'),
+            '--jobs', '1', '--quiet']
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert '1 of 1 cases failed: SAE-30: solver failed:' in err and 'failed steps' in err
+    assert not list((tmp_path / 'out').glob('cache/*.json'))
