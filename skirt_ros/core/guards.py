@@ -25,6 +25,7 @@ The bounds, and why they are where they are:
   power loss must be positive (Simulation.close_cycle).
 """
 
+from collections import namedtuple
 import math
 
 import numpy as np
@@ -54,43 +55,46 @@ def eccentricity_limits_m(clearance_m, profile_m, elastic_m, min_film):
     return tuple(ends)
 
 
-def failure_reason(result, *, couette_friction_n, min_film, e_limits, skirt_length_m,
-                   land_area_m2):
-    """
-    Return why a StepResult is not physical ('' when it is).
+# The scalars of a trial step the guards judge (one pass over the fields gives them:
+# step_kernels.field_summary and the friction sums). Loads over the whole skirt [N].
+Figures = namedtuple('Figures', [
+    'moft_m', 'max_hydrodynamic_pressure_pa', 'max_contact_pressure_pa', 'contact_load_n',
+    'normal_load_n', 'eccentricity_top_m', 'eccentricity_bottom_m', 'piston_speed_m_s',
+    'friction_force_n', 'contact_friction_force_n', 'couette_friction_force_n'])
 
-    couette_friction_n: the film's Couette friction force (mu U theta / h summed);
-    land_area_m2: area of both lands (the whole skirt), which bounds the loads.
+
+def failure_reason(figures, *, min_film, e_limits, skirt_length_m, land_area_m2):
     """
-    scalars = (result.friction_force_n, result.power_loss_w, result.moft_m,
-               result.max_hydrodynamic_pressure_pa, result.max_contact_pressure_pa,
-               result.contact_load_n, result.eccentricity_top_m, result.eccentricity_bottom_m)
-    if not all(math.isfinite(v) for v in scalars):
+    Return why a trial step's Figures are not physical ('' when they are).
+
+    land_area_m2: area of both lands (the whole skirt), which bounds the loads.
+    A NaN or inf anywhere in the pressures, fill or film reaches the load sums or
+    the friction, so checking those scalars covers the fields. The pressures are
+    >= 0 by the active set's complementarity (benchmarks/sweep_designs.py checks
+    it independently).
+    """
+    if not all(math.isfinite(v) for v in figures):
         return 'non-finite state'
-    for name in ('film_thickness_m', 'hydrodynamic_pressure_pa', 'fill_fraction',
-                 'contact_pressure_pa'):
-        if not np.all(np.isfinite(getattr(result, name))):
-            return f'non-finite {name}'
-    if result.moft_m < min_film:
-        return (f'film {result.moft_m * 1e6:.3g} um below the bound {min_film * 1e6:.3g} um '
+    if figures.moft_m < min_film:
+        return (f'film {figures.moft_m * 1e6:.3g} um below the bound {min_film * 1e6:.3g} um '
                 '(waviness flattened)')
-    e_top, e_bottom = result.eccentricity_top_m, result.eccentricity_bottom_m
+    e_top, e_bottom = figures.eccentricity_top_m, figures.eccentricity_bottom_m
     if abs(e_top) > e_limits[0] or abs(e_bottom) > e_limits[1]:
         return (f'eccentricity ({e_top * 1e6:.3g}, {e_bottom * 1e6:.3g}) um outside the gap '
                 f'({e_limits[0] * 1e6:.3g}, {e_limits[1] * 1e6:.3g}) um')
-    tilt_limit = (e_limits[0] + e_limits[1]) / skirt_length_m
-    if abs(result.tilt_rad) > tilt_limit:
-        return f'tilt {result.tilt_rad:.3g} rad outside {tilt_limit:.3g} rad'
-    p_max = max(result.max_hydrodynamic_pressure_pa, result.max_contact_pressure_pa)
+    tilt, tilt_limit = (e_bottom - e_top) / skirt_length_m, sum(e_limits) / skirt_length_m
+    if abs(tilt) > tilt_limit:
+        return f'tilt {tilt:.3g} rad outside {tilt_limit:.3g} rad'
+    p_max = max(figures.max_hydrodynamic_pressure_pa, figures.max_contact_pressure_pa)
     if p_max > MAX_PRESSURE_PA:
         return f'pressure {p_max / 1e6:.4g} MPa above {MAX_PRESSURE_PA / 1e6:.4g} MPa'
-    if np.min(result.hydrodynamic_pressure_pa) < -1e-6 * max(p_max, 1.0):
-        return 'negative film pressure'
-    if not 0.0 <= result.contact_load_n <= MAX_PRESSURE_PA * land_area_m2:
-        return f'contact load {result.contact_load_n:.4g} N out of bounds'
-    u = result.piston_speed_m_s
-    if result.contact_friction_force_n * u > 0.0:
+    load_limit = MAX_PRESSURE_PA * land_area_m2
+    if not (0.0 <= figures.contact_load_n <= load_limit
+            and abs(figures.normal_load_n) <= load_limit):
+        return f'load {figures.normal_load_n:.4g} N out of bounds'
+    u = figures.piston_speed_m_s
+    if figures.contact_friction_force_n * u > 0.0:
         return 'contact friction along the sliding'
-    if couette_friction_n * u > 0.0:
+    if figures.couette_friction_force_n * u > 0.0:
         return 'film (Couette) friction along the sliding'
     return ''

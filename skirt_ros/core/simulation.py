@@ -100,6 +100,7 @@ class Simulation:
         # sub-steps (indices newton_kernel.FACTORIZATIONS, LAND_SOLVES, SUBSTEPS).
         self.solver_counts = np.zeros(3, dtype=np.int64)
         self._no_modes = (np.zeros((0,) + g.shape), np.zeros(0))   # rigid: no elastic modes
+        self._no_pressure = np.zeros(g.shape)
         self.reset()
 
     @classmethod
@@ -263,29 +264,23 @@ class Simulation:
         if not np.all(np.isfinite(e_path)):
             return 'non-finite eccentricity'
         h, p, theta, p_c = state['h'], state['p'], state['theta'], state['p_c']
-        fields_ok = all(np.all(np.isfinite(a)) for a in (h, p, theta, p_c))
-        if not fields_ok or not np.all(np.isfinite(state['friction'])):
-            return 'non-finite fields'
-        h_min = float(np.min(h))
-        if h_min < self._settings.min_film_m:
-            return (f'film {h_min * 1e6:.3g} um below {self._settings.min_film_m * 1e6:.3g} um '
-                    '(waviness flattened)')
+        contact_load, normal_load, _, h_min, p_max, pc_max = step_kernels.field_summary(
+            h, p, p_c, theta, self.grid.node_area_m2)
         u_piston = float(state['kin'].piston_speed_m_s)
-        couette = float(np.sum(self.wf_force * (state['mu'] * -u_piston) * theta / h))
-        trial = StepResult(
-            piston_speed_m_s=u_piston, friction_force_n=float(state['friction'][0]),
-            contact_friction_force_n=float(state['friction'][4]), moft_m=h_min,
-            max_hydrodynamic_pressure_pa=float(np.max(p)),
-            max_contact_pressure_pa=float(np.max(p_c)),
-            contact_load_n=2.0 * float(np.sum(p_c * self.grid.node_area_m2)),
+        # The film's Couette friction alone: the shear sums with no pressure gradient.
+        couette, _, _ = step_kernels.shear_sums(
+            self._no_pressure, theta, h, p_c, state['mu'], -u_piston, 0.0, self.wf_force,
+            self.wf_moment, self.grid.axial_spacing_m)
+        figures = guards.Figures(
+            moft_m=h_min, max_hydrodynamic_pressure_pa=p_max, max_contact_pressure_pa=pc_max,
+            contact_load_n=2.0 * contact_load, normal_load_n=2.0 * normal_load,
             eccentricity_top_m=float(self.e[0]), eccentricity_bottom_m=float(self.e[1]),
-            tilt_rad=float((self.e[1] - self.e[0]) / self.config.piston.skirt_length_m),
-            film_thickness_m=h, hydrodynamic_pressure_pa=p, fill_fraction=theta,
-            contact_pressure_pa=p_c)
+            piston_speed_m_s=u_piston, friction_force_n=float(state['friction'][0]),
+            contact_friction_force_n=float(state['friction'][4]),
+            couette_friction_force_n=couette)
         return guards.failure_reason(
-            trial, couette_friction_n=couette, min_film=self._settings.min_film_m,
-            e_limits=e_limits, skirt_length_m=self.config.piston.skirt_length_m,
-            land_area_m2=self._land_area_m2)
+            figures, min_film=self._settings.min_film_m, e_limits=e_limits,
+            skirt_length_m=self.config.piston.skirt_length_m, land_area_m2=self._land_area_m2)
 
     def _hold_last_good(self, phi, speed_rpm):
         """

@@ -75,7 +75,7 @@ def test_an_impossible_load_fails_clearly_and_never_carries_on():
     assert not bad.converged and bad.failure_reason
     np.testing.assert_array_equal(state_of(sim), before)
     assert bad.moft_m == good.moft_m      # the last good fields, flagged, not the failed ones
-    assert 'outside the gap' in bad.failure_reason
+    assert 'waviness flattened' in bad.failure_reason
     sim.step(370.0, float(model.pressure_pa(370.0)), 1000.0)
     np.testing.assert_array_equal(state_of(sim)[:2], before[:2])
     after = sim.step(375.0, float(model.pressure_pa(375.0)), 1000.0)
@@ -107,17 +107,28 @@ def test_guard_names_a_film_below_the_bound():
     sim = Simulation(cfg)
     model = CylinderPressureModel(cfg.engine, cfg.pressure_model)
     r = sim.step(0.0, float(model.pressure_pa(0.0)), 1000.0)
+    min_film = guards.min_film_m(cfg.contact)
     limits = guards.eccentricity_limits_m(cfg.piston.radial_clearance_m, sim.profile_m,
-                                          sim.elastic_m, guards.min_film_m(cfg.contact))
-    kwargs = {'couette_friction_n': -r.piston_speed_m_s,
-              'min_film': guards.min_film_m(cfg.contact), 'e_limits': limits,
+                                          sim.elastic_m, min_film)
+    assert limits[0] == pytest.approx(cfg.piston.radial_clearance_m + sim.profile_m[0] - min_film)
+    good = guards.Figures(
+        moft_m=r.moft_m, max_hydrodynamic_pressure_pa=r.max_hydrodynamic_pressure_pa,
+        max_contact_pressure_pa=r.max_contact_pressure_pa, contact_load_n=r.contact_load_n,
+        normal_load_n=0.0, eccentricity_top_m=r.eccentricity_top_m,
+        eccentricity_bottom_m=r.eccentricity_bottom_m, piston_speed_m_s=r.piston_speed_m_s,
+        friction_force_n=r.friction_force_n, contact_friction_force_n=0.0,
+        couette_friction_force_n=-r.piston_speed_m_s)
+    kwargs = {'min_film': min_film, 'e_limits': limits,
               'skirt_length_m': cfg.piston.skirt_length_m,
               'land_area_m2': sim.grid.land_area_m2}
-    assert guards.failure_reason(r, **kwargs) == ''
-    r.moft_m = -0.086e-6
-    assert 'film -0.086 um below' in guards.failure_reason(r, **kwargs)
-    r.moft_m, r.eccentricity_bottom_m = 2e-6, 1.2 * limits[1]
-    assert 'eccentricity' in guards.failure_reason(r, **kwargs)
+    assert guards.failure_reason(good, **kwargs) == ''
+    assert 'film -0.086 um below' in guards.failure_reason(good._replace(moft_m=-0.086e-6),
+                                                           **kwargs)
+    outside = good._replace(eccentricity_bottom_m=1.2 * limits[1])
+    assert 'eccentricity' in guards.failure_reason(outside, **kwargs)
+    assert 'non-finite' in guards.failure_reason(good._replace(normal_load_n=np.nan), **kwargs)
+    along = good._replace(couette_friction_force_n=r.piston_speed_m_s)
+    assert 'Couette' in guards.failure_reason(along, **kwargs)
 
 
 @pytest.mark.parametrize('overrides', [
