@@ -75,14 +75,12 @@ skirt_solver:
       periodic_tolerance: 1.0e-3    # cycle-to-cycle change of e, relative to c
       max_cycles: 12
     elastic:
-      enabled: false
+      enabled: true                 # [paper] eqs. 9-10, step 3 of its procedure; --rigid = off
       youngs_modulus_pa: 7.0e10
       poisson_ratio: 0.33
       wall_thickness_m: 0.004
       matrix_path: ""
       rank: 0                       # 0 = dense compliance
-      relaxation: 0.5               # starting under-relaxation of h_e (Aitken-adapted)
-      max_iterations: 50            # deformation iterations per step at most
       cache_dir: ""
 virtual_engine:
   ros__parameters:

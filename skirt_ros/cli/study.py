@@ -1,10 +1,13 @@
 """
-The paper's study: the oils compared, the Stribeck curve, and FMEP against C_f.
+The paper's study: the oils compared, the Stribeck curve, FMEP against C_f, the paper.
 
 `skirt study oils` tables and plots each oil against crank angle, with film
 snapshots; `skirt study stribeck` plots the effective friction coefficient against
 the Stribeck number; `skirt study cf` tables FMEP against the boundary friction
-coefficient. Cases run in parallel and are cached (docs/STUDY.md).
+coefficient; `skirt study sensitivity` moves each open input to the ends of its
+plausible range; `skirt study paper` sets our results beside Kellaci et al. (2010):
+Table 3, its figures and its text's claims (docs/PAPER.md). Cases run in parallel
+and are cached (docs/STUDY.md).
 """
 
 from pathlib import Path
@@ -16,17 +19,23 @@ import numpy as np
 from skirt_ros.cli.sim import add_config_arguments, config_from_args, pressure_from_args
 from skirt_ros.core.config import ConfigError
 from skirt_ros.io.config_file import load_oils, parse_override
-from skirt_ros.study import plots, stribeck, tables
+from skirt_ros.study import plots, reports, stribeck, tables
 from skirt_ros.study.cache import ResultCache
 from skirt_ros.study.cases import make_case, pressure_spec
 from skirt_ros.study.execute import default_jobs, run_cases, SchedulerError, StudyError
+from skirt_ros.study.labels import case_title
 from skirt_ros.study.progress import CaseProgress
+from skirt_ros.study.sensitivity import INPUT_BY_SLUG
+from skirt_ros.study.sensitivity import OPEN_INPUTS
 
 DEFAULT_OILS = 'SAE-20,SAE-30,SAE-50'
 DEFAULT_SNAPSHOTS = '345,560'
 # 0.02 to 0.20 through the paper's 0.15 (whose cases the oils study has already run).
 DEFAULT_CF_VALUES = '0.02,0.05,0.1,0.15,0.2'
 CF_KEY = 'contact.boundary_friction_coefficient'
+# The paper study's C_f figure: one oil at C_f values beside the paper's 0.15.
+PAPER_CF_OIL = 'SAE-30'
+PAPER_CF_VALUES = '0.05,0.1,0.2'
 
 
 class UsageError(ValueError):
@@ -69,6 +78,17 @@ def add_arguments(parser):
     _add_common(p)
     p.add_argument('--cf-values', default=DEFAULT_CF_VALUES,
                    help=f'boundary friction coefficients to run (default {DEFAULT_CF_VALUES})')
+    p = sub.add_parser('sensitivity', help='Table 3 figures at the ends of each open input')
+    _add_common(p)
+    slugs = ','.join(item.slug for item in OPEN_INPUTS)
+    p.add_argument('--inputs', default=slugs, help=f'open inputs to vary (default all: {slugs})')
+    p = sub.add_parser('paper', help="Kellaci et al. (2010): Table 3, figures and claims")
+    _add_common(p)
+    p.add_argument('--snapshot-deg', default=DEFAULT_SNAPSHOTS,
+                   help=f'crank angles of the film snapshots (default {DEFAULT_SNAPSHOTS})')
+    p.add_argument('--cf-values', default=PAPER_CF_VALUES,
+                   help=f'C_f values of the {PAPER_CF_OIL} friction figure beside the '
+                   f'configured one (default {PAPER_CF_VALUES})')
 
 
 def parse_oils(text, known):
@@ -121,6 +141,16 @@ def _check_run_options(args):
                          'the parallelism); give one of them')
 
 
+def parse_inputs(text):
+    """Return the OpenInputs named in text; UsageError names the allowed ones."""
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    bad = [n for n in names if n not in INPUT_BY_SLUG]
+    if not names or bad:
+        what = f'unknown input {bad[0]!r}' if bad else 'no input given'
+        raise UsageError(f'--inputs {text!r}: {what}; allowed: {", ".join(INPUT_BY_SLUG)}')
+    return [INPUT_BY_SLUG[n] for n in dict.fromkeys(names)]
+
+
 def plan_cases(args):
     """Validate the options and return the cases of the study named by args.study."""
     _check_run_options(args)
@@ -140,8 +170,23 @@ def plan_cases(args):
         return [make_case(base, oils_table, oil=oil, changes={CF_KEY: cf},
                           label=f'{oil} cf={cf:g}', tags={'cf': cf}, **common)
                 for oil in oils for cf in values]
-    # oils and stribeck run the same cases (and share their cache entries).
-    return [make_case(base, oils_table, oil=oil, keep_fields=True, **common) for oil in oils]
+    # oils, stribeck, sensitivity and paper share these cases (and their cache entries).
+    plain = [make_case(base, oils_table, oil=oil, keep_fields=True, **common) for oil in oils]
+    if args.study == 'sensitivity':
+        return plain + [
+            make_case(base, oils_table, oil=oil, changes=item.changes(end, base),
+                      label=f'{oil} {item.slug} {end}',
+                      tags={'input': item.slug, 'end': end}, **common)
+            for item in parse_inputs(args.inputs) for end in ('low', 'high') for oil in oils]
+    if args.study == 'paper':
+        if PAPER_CF_OIL not in oils:
+            raise UsageError(f'--oils {args.oils!r}: the paper study needs {PAPER_CF_OIL} '
+                             '(its C_f figure)')
+        values = parse_numbers(args.cf_values, '--cf-values', 0.0, 1.0)
+        return plain + [make_case(base, oils_table, oil=PAPER_CF_OIL, changes={CF_KEY: cf},
+                                  label=f'{PAPER_CF_OIL} cf={cf:g}', tags={'cf': cf}, **common)
+                        for cf in values if cf != float(base[CF_KEY])]
+    return plain
 
 
 def write_oils(out, cases, results, args):
@@ -156,17 +201,18 @@ def write_oils(out, cases, results, args):
                       for row in tables.step_rows(c.label, r.series)])
     print(tables.format_table(tables.OIL_COLUMNS, rows))
     curves = [(label, r.series) for label, r in zip(labels, results)]
+    title = case_title(cases[0].flat, labels)
     for stem, names in plots.CRANK_ANGLE_FIGURES.items():
-        files.append(out / f'{stem}.png')
-        plots.save(plots.crank_angle_figure(names, curves, title='last cycle'), files[-1])
+        files += plots.save(plots.crank_angle_figure(names, curves, title='last cycle: ' + title),
+                            out / f'{stem}.png')
     for target in snapshots:
         entries = []
         for label, result in zip(labels, results):
             fields = dict(result.fields, crank_angle_deg=result.series['crank_angle_deg'])
             entries.append((label, fields, plots.nearest_step(fields['crank_angle_deg'],
                                                               target)))
-        files.append(out / f'snapshot_{target:g}deg.png')
-        plots.save(plots.snapshot_figure(target, entries), files[-1])
+        files += plots.save(plots.snapshot_figure(target, entries, title),
+                            out / f'snapshot_{target:g}deg.png')
     return files
 
 
@@ -191,7 +237,7 @@ def write_stribeck(out, cases, results, args):
                      'contact_load_n', 'normal_load_n', 'contact_share', 'regime')
     band_rows = [{'regime': name, 'stribeck_from': left, 'stribeck_to': right}
                  for name, left, right in stribeck.bands(edges, 0.0, float('inf'))]
-    files = [out / 'stribeck.csv', out / 'stribeck_bands.csv', out / 'stribeck.png']
+    files = [out / 'stribeck.csv', out / 'stribeck_bands.csv']
     tables.write_csv(files[0], point_columns, rows)
     tables.write_csv(files[1], ('regime', 'stribeck_from', 'stribeck_to'), band_rows)
     counts = [{'oil': c.label, **{name: sum(r['regime'] == name for r in rows
@@ -200,8 +246,8 @@ def write_stribeck(out, cases, results, args):
     print(tables.format_table(('oil',) + stribeck.REGIMES, counts))
     print(tables.format_table(('regime', 'stribeck_from', 'stribeck_to'), band_rows))
     print(f'steps outside the band of their regime: {edges["misclassified_steps"]}')
-    cf = float(cases[0].flat[CF_KEY])
-    plots.save(plots.stribeck_figure(curves, edges, cf), files[2])
+    title = case_title(cases[0].flat, [c.label for c in cases])
+    files += plots.save(plots.stribeck_figure(curves, edges, title), out / 'stribeck.png')
     return files
 
 
@@ -209,17 +255,35 @@ def write_cf(out, cases, results, args):
     """Write and print the FMEP table against C_f and its plot."""
     rows = [tables.summary_row(r, oil=c.tags['oil'], boundary_friction_coefficient=c.tags['cf'])
             for c, r in zip(cases, results)]
-    files = [out / 'cf.csv', out / 'cf.png']
+    files = [out / 'cf.csv']
     tables.write_csv(files[0], tables.CF_COLUMNS, rows)
     print(tables.format_table(tables.CF_COLUMNS, rows))
     oils = list(dict.fromkeys(r['oil'] for r in rows))
     curves = [(oil, [r['boundary_friction_coefficient'] for r in rows if r['oil'] == oil],
                [r['fmep_pa'] for r in rows if r['oil'] == oil]) for oil in oils]
-    plots.save(plots.cf_figure(curves), files[1])
+    title = case_title(cases[0].flat, oils, with_cf=False)
+    files += plots.save(plots.cf_figure(curves, title), out / 'cf.png')
     return files
 
 
-WRITERS = {'oils': write_oils, 'stribeck': write_stribeck, 'cf': write_cf}
+def write_sensitivity(out, cases, results, args):
+    """Write and print the sensitivity table and its tornado plot."""
+    return reports.write_sensitivity(out, cases, results)
+
+
+def write_paper(out, cases, results, args):
+    """Write Table 3 side by side, the claims, and our version of each paper figure."""
+    plain = [i for i, c in enumerate(cases) if 'cf' not in c.tags]
+    base_cases = [cases[i] for i in plain]
+    base_results = [results[i] for i in plain]
+    files = write_oils(out, base_cases, base_results, args)
+    files += write_stribeck(out, base_cases, base_results, args)
+    files += reports.write_paper(out, cases, results, CF_KEY)
+    return files
+
+
+WRITERS = {'oils': write_oils, 'stribeck': write_stribeck, 'cf': write_cf,
+           'sensitivity': write_sensitivity, 'paper': write_paper}
 
 
 def run(args):
@@ -227,7 +291,7 @@ def run(args):
     name = f'skirt study {args.study}'
     try:
         cases = plan_cases(args)
-        if args.study == 'oils':
+        if args.study in ('oils', 'paper'):
             parse_numbers(args.snapshot_deg, '--snapshot-deg', 0.0, 720.0, high_open=True)
         out = Path(args.out) / args.study
         out.mkdir(parents=True, exist_ok=True)

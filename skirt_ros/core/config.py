@@ -176,7 +176,8 @@ PARAMETERS = (
     _p('solver.max_cycles', 12, int, 1, 1000, '', 'cycles run at most by --until-periodic',
        low_inclusive=True),
     # elastic
-    Parameter('elastic.enabled', False, bool, description='elastic skirt on or off'),
+    Parameter('elastic.enabled', True, bool,
+              description='elastic skirt on (the paper\'s model) or off (rigid, --rigid)'),
     _p('elastic.youngs_modulus_pa', 7.0e10, float, 0.0, 1e13, 'Pa', 'skirt Young modulus'),
     _p('elastic.poisson_ratio', 0.33, float, 0.0, 0.5, '', 'skirt Poisson ratio',
        low_inclusive=True, high_inclusive=False),
@@ -185,10 +186,6 @@ PARAMETERS = (
               description='compliance matrix file to import (empty = compute by FE)'),
     _p('elastic.rank', 0, int, 0, 10000, '', 'low-rank compliance rank (0 = dense)',
        low_inclusive=True),
-    _p('elastic.relaxation', 0.5, float, 0.0, 1.0, '',
-       'starting under-relaxation of the film-deformation fixed point (Aitken-adapted)'),
-    _p('elastic.max_iterations', 50, int, 1, 10000, '',
-       'deformation iterations per step at most'),
     Parameter('elastic.cache_dir', '', str,
               description='cache directory of computed compliance matrices (empty = none)'),
 )
@@ -429,8 +426,6 @@ class ElasticConfig:
     wall_thickness_m: float
     matrix_path: str
     rank: int
-    relaxation: float
-    max_iterations: int
     cache_dir: str
 
 

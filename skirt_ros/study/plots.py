@@ -1,13 +1,16 @@
 """
-The study's PNG plots, drawn with matplotlib's Agg canvas (no pyplot, no display).
+The study's plots, drawn with matplotlib's Agg canvas (no pyplot, no display).
 
-Every label uses the word of the message field with its unit. save() writes the
-figure and, as a PNG text chunk 'skirt_ros.figure', a JSON description of what
-was drawn (each axes' title, labels, scales, line labels and data ranges), so a
-reader can check a plot without looking at it.
+Every axis shows a readable quantity in an engineering unit (study/labels.py), every
+figure names its case in the title, and legends sit outside the axes, off the data.
+save() writes a 300 dpi PNG and an SVG beside it; both carry a JSON description of
+what was drawn (each axes' title, labels, scales, line labels and data ranges, in the
+plotted units): the PNG in its text chunk 'skirt_ros.figure', the SVG in its
+Description, so a reader can check a plot without looking at it.
 """
 
 import json
+from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -15,31 +18,14 @@ from matplotlib.transforms import blended_transform_factory
 import numpy as np
 
 from skirt_ros.study import stribeck
+from skirt_ros.study.labels import LABELS
+from skirt_ros.study.labels import scaled
+from skirt_ros.study.table3 import DISPLAY
+from skirt_ros.study.table3 import FIGURES
 
 METADATA_KEY = 'skirt_ros.figure'
-DPI = 110
-LABELS = {
-    'crank_angle_deg': 'crank angle, crank_angle_deg [deg]',
-    'viscosity_pa_s': 'viscosity, viscosity_pa_s [Pa s]',
-    'oil_temperature_c': 'oil temperature, oil_temperature_c [degC]',
-    'moft_m': 'minimum film thickness, moft_m [m]',
-    'max_hydrodynamic_pressure_pa':
-        'maximum hydrodynamic pressure, max_hydrodynamic_pressure_pa [Pa]',
-    'friction_force_n': 'friction force, friction_force_n [N]',
-    'power_loss_w': 'power loss, power_loss_w [W]',
-    'eccentricity_top_m': 'eccentricity at the skirt top, eccentricity_top_m [m]',
-    'eccentricity_bottom_m': 'eccentricity at the skirt bottom, eccentricity_bottom_m [m]',
-    'stribeck_number': 'Stribeck number, stribeck_number [-]',
-    'friction_coefficient': 'effective friction coefficient, friction_coefficient [-]',
-    'boundary_friction_coefficient':
-        'boundary friction coefficient, boundary_friction_coefficient [-]',
-    'fmep_pa': 'friction mean effective pressure, fmep_pa [Pa]',
-    'theta_rad': 'circumferential position, theta_rad [rad]',
-    'axial_position_m': 'axial position from the skirt top, axial_position_m [m]',
-    'film_thickness_m': 'film thickness, film_thickness_m [m]',
-    'fill_fraction': 'fill fraction, fill_fraction [-]',
-}
-SHORT_LABELS = {'axial_position_m': 'axial position, axial_position_m [m]'}
+DPI = 300
+VECTOR_SUFFIX = '.svg'
 # File stem -> the series drawn against crank angle, one axes each.
 CRANK_ANGLE_FIGURES = {
     'viscosity_temperature': ('viscosity_pa_s', 'oil_temperature_c'),
@@ -53,8 +39,8 @@ REGIME_COLOURS = {'boundary': '#d62728', 'mixed': '#ff7f0e', 'hydrodynamic': '#2
 
 
 def wrapped(label, width=34):
-    """Break a long label after its readable prefix: 'prefix,' over 'name [unit]'."""
-    return label.replace(', ', ',\n', 1) if len(label) > width else label
+    """Break a long label before its unit: 'name' over '[unit]'."""
+    return label.replace(' [', '\n[', 1) if len(label) > width else label
 
 
 def new_figure(width_in, height_in):
@@ -75,9 +61,12 @@ def describe(fig):
     Return a plain-data description of what fig shows.
 
     Per axes: title, labels, scales, the label of every line with its number of
-    points and x and y ranges, and the value range of every mesh (pcolormesh).
+    points and x and y ranges, the value range of every mesh (pcolormesh) and whether
+    the axes hold a legend; per figure: its title and the labels of its own legends
+    (drawn outside the axes).
     """
     return {'suptitle': fig.get_suptitle(),
+            'legends': [[t.get_text() for t in legend.get_texts()] for legend in fig.legends],
             'axes': [{'title': ax.get_title(), 'xlabel': ax.get_xlabel(),
                       'ylabel': ax.get_ylabel(), 'xscale': ax.get_xscale(),
                       'yscale': ax.get_yscale(),
@@ -87,34 +76,54 @@ def describe(fig):
                                      'y': _range(line.get_ydata())}
                                     for line in ax.get_lines()],
                       'meshes': [_range(c.get_array()) for c in ax.collections],
-                      'texts': [t.get_text() for t in ax.texts]}
+                      'texts': [t.get_text() for t in ax.texts],
+                      'legend_inside': ax.get_legend() is not None}
                      for ax in fig.axes]}
 
 
 def save(fig, path):
-    """Write fig as a PNG with its description in the text chunk METADATA_KEY."""
-    fig.savefig(path, dpi=DPI, metadata={METADATA_KEY: json.dumps(describe(fig))})
+    """
+    Write fig as a 300 dpi PNG at path and an SVG beside it; return both paths.
+
+    Both carry describe(fig) as JSON: the PNG in its text chunk METADATA_KEY, the
+    SVG in its Description.
+    """
+    path = Path(path)
+    text = json.dumps(describe(fig))
+    vector = path.with_suffix(VECTOR_SUFFIX)
+    fig.savefig(path, dpi=DPI, metadata={METADATA_KEY: text})
+    fig.savefig(vector, metadata={'Description': text, 'Date': None})
+    return [path, vector]
+
+
+def outside_legend(fig, ncols=None):
+    """Put one legend of the first axes' lines above the axes, outside the data."""
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc='outside upper center', fontsize='small',
+                   ncols=ncols or min(len(labels), 4), frameon=False)
 
 
 def crank_angle_figure(names, curves, title=''):
     """
     Return a figure of the series names against crank angle, one axes per name.
 
-    curves is [(label, series dict)], one line per entry in each axes.
+    curves is [(label, series dict)], one line per entry in each axes; the values
+    are drawn in the unit of labels.QUANTITIES.
     """
-    fig = new_figure(7.5, 2.8 * len(names) + 0.6)
+    fig = new_figure(7.5, 2.6 * len(names) + 1.0)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names):
         for label, series in curves:
-            ax.plot(series['crank_angle_deg'], series[name], label=label)
+            ax.plot(series['crank_angle_deg'], scaled(name, series[name]), label=label)
         ax.set_ylabel(wrapped(LABELS[name]))
         ax.grid(True, alpha=0.3)
-        ax.legend(loc='best', fontsize='small')
     axes[-1].set_xlabel(LABELS['crank_angle_deg'])
     axes[-1].set_xlim(0.0, 720.0)
     axes[-1].set_xticks(np.arange(0.0, 721.0, 90.0))
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize='medium')
+    outside_legend(fig)
     return fig
 
 
@@ -132,55 +141,60 @@ def _land_slices(theta_rad):
     return slice(0, cut), slice(cut, theta_rad.size)
 
 
-def snapshot_figure(target_deg, snapshots):
+SNAPSHOT_TITLES = {'film_thickness_m': 'film thickness h', 'fill_fraction': 'fill fraction r/h'}
+
+
+def snapshot_figure(target_deg, snapshots, title=''):
     """
     Return a figure of film thickness and fill fraction at one crank angle.
 
     snapshots is [(label, fields dict, step index)]; one row of axes per entry,
-    columns film_thickness_m and fill_fraction with one colour scale per column.
+    columns film_thickness_m (µm) and fill_fraction with one colour scale per column;
+    theta in degrees, the axial position in mm.
     """
     names = ('film_thickness_m', 'fill_fraction')
-    fig = new_figure(10.0, 2.4 * len(snapshots) + 1.0)
+    fig = new_figure(10.0, 2.4 * len(snapshots) + 1.2)
     axes = fig.subplots(len(snapshots), 2, squeeze=False)
     limits = {}
     for name in names:
-        values = np.concatenate([f[name][k].ravel() for _, f, k in snapshots])
+        values = np.concatenate([scaled(name, f[name][k]).ravel() for _, f, k in snapshots])
         limits[name] = (float(values.min()), float(values.max()))
     if limits['fill_fraction'][0] == limits['fill_fraction'][1]:
         limits['fill_fraction'] = (0.0, 1.0)
     for row, (label, fields, k) in enumerate(snapshots):
-        theta, y = fields['theta_rad'], fields['axial_position_m']
+        theta = scaled('theta_rad', fields['theta_rad'])
+        y = scaled('axial_position_m', fields['axial_position_m'])
         for col, name in enumerate(names):
             ax = axes[row, col]
             for land in _land_slices(theta):
-                mesh = ax.pcolormesh(theta[land], y, fields[name][k][:, land],
+                mesh = ax.pcolormesh(theta[land], y, scaled(name, fields[name][k][:, land]),
                                      shading='nearest', vmin=limits[name][0],
                                      vmax=limits[name][1], cmap='viridis')
             ax.set_xlim(theta[0], theta[-1])
             ax.invert_yaxis()  # skirt top (y = 0) at the top
-            ax.set_title(f'{label}: {name}', fontsize='medium')
+            ax.set_title(f'{label}: {SNAPSHOT_TITLES[name]}', fontsize='medium')
             if row == len(snapshots) - 1:
-                ax.set_xlabel(LABELS['theta_rad'])
+                ax.set_xlabel(wrapped(LABELS['theta_rad'], 40))
             if col == 0:
-                ax.set_ylabel(SHORT_LABELS['axial_position_m'])
+                ax.set_ylabel(wrapped(LABELS['axial_position_m']))
             if row == 0:
                 fig.colorbar(mesh, ax=axes[:, col], label=LABELS[name])
     steps = sorted({float(f['crank_angle_deg'][k]) for _, f, k in snapshots})
     shown = ', '.join(f'{s:g}' for s in steps)
-    note = '' if steps == [float(target_deg)] else f' (nearest step: {shown})'
-    fig.suptitle(f'film fields at crank_angle_deg = {target_deg:g}{note}; '
-                 'thrust land left, anti-thrust land right')
+    note = '' if steps == [float(target_deg)] else f' (nearest step: {shown} deg)'
+    head = f'film at {target_deg:g} deg crank angle{note}; thrust land left, anti-thrust right'
+    fig.suptitle(head + (f'\n{title}' if title else ''), fontsize='medium')
     return fig
 
 
-def stribeck_figure(curves, edges, cf):
+def stribeck_figure(curves, edges, title=''):
     """
     Return the effective friction coefficient against the Stribeck number, log x axis.
 
     curves is [(label, stribeck_number, friction_coefficient)] of plottable steps;
     the regime bands between the edges (see stribeck.band_edges) are shaded.
     """
-    fig = new_figure(7.5, 4.8)
+    fig = new_figure(7.5, 5.2)
     ax = fig.subplots()
     xs = np.concatenate([c[1] for c in curves])
     x_min, x_max = float(xs.min()) / 2.0, float(xs.max()) * 2.0
@@ -195,21 +209,63 @@ def stribeck_figure(curves, edges, cf):
     ax.set_xlim(x_min, x_max)
     ax.set_xlabel(LABELS['stribeck_number'])
     ax.set_ylabel(LABELS['friction_coefficient'])
-    ax.set_title(f'last cycle, every step with U != 0; boundary_friction_coefficient = {cf:g}',
-                 fontsize='medium')
+    fig.suptitle('Stribeck curve, last cycle, every step with U ≠ 0'
+                 + (f'\n{title}' if title else ''), fontsize='medium')
     ax.grid(True, which='both', alpha=0.3)
-    ax.legend(loc='center right', fontsize='small')
+    outside_legend(fig)
     return fig
 
 
-def cf_figure(curves):
-    """Return FMEP against the boundary friction coefficient; curves = [(label, cf, fmep)]."""
-    fig = new_figure(7.0, 4.5)
+def cf_figure(curves, title=''):
+    """Return FMEP (kPa) against the boundary friction coefficient; curves = [(label, cf, fmep)]."""
+    fig = new_figure(7.0, 4.8)
     ax = fig.subplots()
     for label, cf, fmep in curves:
-        ax.plot(cf, fmep, marker='o', label=label)
+        ax.plot(cf, scaled('fmep_pa', np.asarray(fmep, dtype=float)), marker='o', label=label)
     ax.set_xlabel(LABELS['boundary_friction_coefficient'])
     ax.set_ylabel(LABELS['fmep_pa'])
     ax.grid(True, alpha=0.3)
-    ax.legend(loc='best', fontsize='small')
+    fig.suptitle('skirt FMEP against the boundary friction coefficient C_f'
+                 + (f'\n{title}' if title else ''), fontsize='medium')
+    outside_legend(fig)
+    return fig
+
+
+END_COLOURS = {'low': '#1f77b4', 'high': '#d62728'}
+
+
+def tornado_figure(rows, oils, inputs, title=''):
+    """
+    Return the tornado plot: the change of each Table 3 figure at each end of each input.
+
+    rows are study.sensitivity.sensitivity_rows; one axes per oil (row) and figure
+    (column), one bar per input and end, in % of the value at the defaults, the
+    inputs sorted by their largest effect.
+    """
+    fig = new_figure(13.0, 1.0 + 0.32 * len(inputs) * len(oils) + 0.8 * len(oils))
+    axes = fig.subplots(len(oils), len(FIGURES), squeeze=False, sharey='row')
+    by_key = {(r['input'], r['end'], r['oil']): r for r in rows}
+    for i, oil in enumerate(oils):
+        for j, name in enumerate(FIGURES):
+            ax = axes[i, j]
+            spread = [max(abs(by_key[(item.name, end, oil)][f'change_{name}'])
+                          for end in ('low', 'high')) for item in inputs]
+            order = np.argsort(spread)
+            ys = np.arange(len(inputs))
+            for end, offset in (('low', -0.18), ('high', 0.18)):
+                values = [100.0 * by_key[(inputs[k].name, end, oil)][f'change_{name}']
+                          for k in order]
+                ax.barh(ys + offset, values, height=0.36, color=END_COLOURS[end],
+                        label=f'{end} end of the range')
+            ax.set_yticks(ys, [inputs[k].name for k in order], fontsize='small')
+            ax.axvline(0.0, color='black', lw=0.8)
+            ax.grid(True, axis='x', alpha=0.3)
+            label, unit, _ = DISPLAY[name]
+            ax.set_title(f'{oil}: {label}', fontsize='medium')
+            if i == len(oils) - 1:
+                ax.set_xlabel(f'change from the defaults [%] ({label} in {unit})',
+                              fontsize='small')
+    fig.suptitle('sensitivity of the Table 3 figures to the open inputs'
+                 + (f'\n{title}' if title else ''), fontsize='medium')
+    outside_legend(fig)
     return fig

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import time
+from xml.etree import ElementTree
 
 from distributed import LocalCluster
 import numpy as np
@@ -21,6 +22,7 @@ from skirt_ros.cli.main import build_parser, main
 from skirt_ros.cli.study import plan_cases
 from skirt_ros.core.runner import LAST_CYCLE_KEYS
 from skirt_ros.study import cases, execute, plots, stribeck
+from skirt_ros.study.labels import SCALES
 from skirt_ros.study.cache import ResultCache
 from skirt_ros.study.progress import CaseProgress
 from skirt_ros.study.tables import read_csv
@@ -31,6 +33,8 @@ OILS = ['SAE-20', 'SAE-50']
 SUMMARY_KEYS = ('min_moft_m', 'max_hydrodynamic_pressure_pa', 'mean_power_loss_w', 'fmep_pa',
                 'friction_work_j', 'max_contact_pressure_pa', 'periodic_residual')
 CRANK_ANGLE_PNGS = {f'{stem}.png': names for stem, names in plots.CRANK_ANGLE_FIGURES.items()}
+# The case every coarse figure names in its title.
+CASE_TITLE = 'SAE-20, SAE-50 · 1000 rpm · C_f = 0.15 · grid 8 × 10 · elastic skirt'
 
 
 def skirt(*argv, calls=None):
@@ -81,18 +85,34 @@ def number(cell):
 
 
 def png_description(path):
-    """Open a PNG (it must decode) and return the figure description it carries."""
+    """
+    Open a PNG (it must decode at 300 dpi) and return the figure description it carries.
+
+    The SVG beside it must carry the same description.
+    """
     with Image.open(path) as image:
-        assert image.format == 'PNG' and image.size[0] > 300 and image.size[1] > 200
+        assert image.format == 'PNG' and image.size[0] > 1500 and image.size[1] > 1000
+        assert [round(v) for v in image.info['dpi']] == [plots.DPI] * 2 == [300, 300]
         image.load()
-        return json.loads(image.text[plots.METADATA_KEY])
+        described = json.loads(image.text[plots.METADATA_KEY])
+    root = ElementTree.parse(path.with_suffix('.svg')).getroot()
+    text = root.find('.//{http://purl.org/dc/elements/1.1/}description')
+    assert root.tag == '{http://www.w3.org/2000/svg}svg'
+    assert json.loads(''.join(text.itertext())) == described
+    return described
+
+
+def unwrapped(label):
+    """A long label is drawn on two lines, broken before its unit."""
+    return label.replace('\n[', ' [')
 
 
 def test_oils_study_writes_every_file_and_runs_each_oil_once(study):
     out = study['out']
     assert sorted(p.name for p in (out / 'oils').iterdir()) == sorted(
-        ['oils.csv', 'oils_last_cycle.csv', 'snapshot_345deg.png', 'snapshot_560deg.png']
-        + list(CRANK_ANGLE_PNGS))
+        ['oils.csv', 'oils_last_cycle.csv']
+        + [f'{stem}.{ext}' for stem in ['snapshot_345deg', 'snapshot_560deg']
+           + [n[:-4] for n in CRANK_ANGLE_PNGS] for ext in ('png', 'svg')])
     assert study['calls'] == OILS
     assert sorted(p.suffix for p in (out / 'cache').iterdir()) == ['.json'] * 2 + ['.npz'] * 2
     lines = study['stdout'].splitlines()
@@ -129,19 +149,21 @@ def test_crank_angle_plots_have_their_labels_and_one_line_per_oil(study):
     for name, series in CRANK_ANGLE_PNGS.items():
         described = png_description(study['out'] / 'oils' / name)
         axes = described['axes']
-        # A long label is drawn on two lines, broken after its readable prefix.
-        assert [a['ylabel'].replace(',\n', ', ') for a in axes] == \
-            [plots.LABELS[s] for s in series], name
-        assert axes[-1]['xlabel'] == 'crank angle, crank_angle_deg [deg]'
+        assert [unwrapped(a['ylabel']) for a in axes] == [plots.LABELS[s] for s in series], name
+        assert axes[-1]['xlabel'] == 'crank angle [deg]'
+        assert described['suptitle'] == 'last cycle: ' + CASE_TITLE
+        # One legend, outside the axes (none of them holds one).
+        assert described['legends'] == [OILS]
+        assert not any(ax['legend_inside'] for ax in axes)
         for ax, key in zip(axes, series):
             assert ax['lines'] == OILS, name
-            # What was drawn is the last cycle of the table, oil by oil.
+            # What was drawn is the last cycle of the table, oil by oil, in plot units.
             for oil, data in zip(OILS, ax['line_data']):
-                values = [number(r[key]) for r in steps if r['oil'] == oil]
+                values = [SCALES[key] * number(r[key]) for r in steps if r['oil'] == oil]
                 assert data == {'n': 36, 'x': [0.0, 700.0],
                                 'y': [min(values), max(values)]}, (name, oil)
     moft = png_description(study['out'] / 'oils' / 'moft.png')['axes'][0]
-    assert moft['ylabel'] == 'minimum film thickness, moft_m [m]'
+    assert moft['ylabel'] == 'minimum oil film thickness [µm]'
 
 
 def test_snapshots_show_both_fields_of_every_oil_at_the_nearest_step(study):
@@ -153,17 +175,19 @@ def test_snapshots_show_both_fields_of_every_oil_at_the_nearest_step(study):
             fields[doc['label']] = {k: data[k] for k in data.files}
     for target, step in ((345, 340.0), (560, 560.0)):
         described = png_description(study['out'] / 'oils' / f'snapshot_{target}deg.png')
-        assert f'crank_angle_deg = {target}' in described['suptitle']
-        assert ('nearest step: 340' in described['suptitle']) == (target == 345)
+        assert described['suptitle'].startswith(f'film at {target} deg crank angle')
+        assert described['suptitle'].endswith('\n' + CASE_TITLE)
+        assert ('nearest step: 340 deg' in described['suptitle']) == (target == 345)
         panels = {a['title']: a for a in described['axes'] if a['title']}
-        assert sorted(panels) == sorted(f'{oil}: {name}' for oil in OILS
+        assert sorted(panels) == sorted(f'{oil}: {plots.SNAPSHOT_TITLES[name]}' for oil in OILS
                                         for name in ('film_thickness_m', 'fill_fraction'))
         k = int(step // 20)
         for oil in OILS:
             for name in ('film_thickness_m', 'fill_fraction'):
-                panel = panels[f'{oil}: {name}']
-                assert panel['xlabel'] in ('', plots.LABELS['theta_rad'])
-                lands = fields[oil][name][k][:, :5], fields[oil][name][k][:, 5:]
+                panel = panels[f'{oil}: {plots.SNAPSHOT_TITLES[name]}']
+                assert unwrapped(panel['xlabel']) in ('', plots.LABELS['theta_rad'])
+                field = SCALES[name] * fields[oil][name][k]
+                lands = field[:, :5], field[:, 5:]
                 assert panel['meshes'] == [[float(v.min()), float(v.max())] for v in lands]
         colourbars = [a['ylabel'] for a in described['axes'] if not a['title']]
         assert colourbars == [plots.LABELS['film_thickness_m'], plots.LABELS['fill_fraction']]
@@ -177,7 +201,7 @@ def test_stribeck_study_reuses_the_cache_and_marks_regimes(study):
     assert calls == [] and 'cases: 0 computed, 2 from the cache' in stdout
     folder = study['out'] / 'stribeck'
     assert sorted(p.name for p in folder.iterdir()) == [
-        'stribeck.csv', 'stribeck.png', 'stribeck_bands.csv']
+        'stribeck.csv', 'stribeck.png', 'stribeck.svg', 'stribeck_bands.csv']
     points = read_csv(folder / 'stribeck.csv')
     steps = read_csv(study['out'] / 'oils' / 'oils_last_cycle.csv')
     for oil in OILS:
@@ -189,10 +213,13 @@ def test_stribeck_study_reuses_the_cache_and_marks_regimes(study):
             [number(r['friction_coefficient']) for r, k in zip(mine, keep) if k]
         assert 30 <= len(drawn) <= 36
     assert {r['regime'] for r in points} <= set(stribeck.REGIMES)
-    ax = png_description(folder / 'stribeck.png')['axes'][0]
+    described = png_description(folder / 'stribeck.png')
+    ax = described['axes'][0]
     assert ax['xscale'] == 'log' and ax['lines'] == OILS
-    assert ax['xlabel'] == 'Stribeck number, stribeck_number [-]'
-    assert ax['ylabel'] == 'effective friction coefficient, friction_coefficient [-]'
+    assert ax['xlabel'] == 'Stribeck number μ|U|/(wL) [–]'
+    assert ax['ylabel'] == 'effective friction coefficient |F_f|/W [–]'
+    assert described['suptitle'].endswith('\n' + CASE_TITLE)
+    assert described['legends'] == [OILS] and not ax['legend_inside']
     bands = read_csv(folder / 'stribeck_bands.csv')
     assert ax['texts'] == [b['regime'] for b in bands] and bands
     # The bands tile the axis, and the printed count of steps outside their own band
@@ -237,11 +264,14 @@ def test_cf_study_tables_fmep_per_coefficient_and_shares_the_cache(study):
     oils_row = {r['oil']: r for r in read_csv(study['out'] / 'oils' / 'oils.csv')}['SAE-20']
     assert rows[1]['fmep_pa'] == oils_row['fmep_pa']
     assert rows[0]['fmep_pa'] != rows[1]['fmep_pa']
-    ax = png_description(study['out'] / 'cf' / 'cf.png')['axes'][0]
+    described = png_description(study['out'] / 'cf' / 'cf.png')
+    ax = described['axes'][0]
     assert ax['lines'] == ['SAE-20']
-    assert ax['xlabel'] == 'boundary friction coefficient, boundary_friction_coefficient [-]'
-    assert ax['ylabel'] == 'friction mean effective pressure, fmep_pa [Pa]'
-    fmep = [number(r['fmep_pa']) for r in rows]
+    assert ax['xlabel'] == 'boundary friction coefficient C_f [–]'
+    assert ax['ylabel'] == 'friction mean effective pressure [kPa]'
+    assert described['suptitle'] == ('skirt FMEP against the boundary friction coefficient '
+                                     'C_f\nSAE-20 · 1000 rpm · grid 8 × 10 · elastic skirt')
+    fmep = [1e-3 * number(r['fmep_pa']) for r in rows]
     assert ax['line_data'] == [{'n': 2, 'x': [0.05, 0.15], 'y': [min(fmep), max(fmep)]}]
 
 
