@@ -17,7 +17,7 @@
       crankcase_pressure_pa: 101325.0   # [ours]
       speed_rpm: 1000.0             # [T2] default engine speed for sim / virtual engine
     pressure_model:                 # single-zone cylinder pressure, Wiebe heat release [ours]
-      # defaults give a 4.05 MPa peak at 372.7 deg (12.7 deg after firing TDC), MODEL 10
+      # defaults: full load, IMEP 1.11 MPa, peak 5.65 MPa at 374.0 deg (docs/MODEL_CHOICES.md)
       intake_pressure_pa: 100000.0  # intake stroke and start of compression (near full load)
       exhaust_pressure_pa: 110000.0 # exhaust stroke
       intake_temperature_k: 320.0   # charge temperature at 180 deg (gas temperature output)
@@ -26,7 +26,7 @@
       combustion_duration_deg: 50.0
       wiebe_a: 5.0
       wiebe_m: 2.0
-      heat_release_j: 600.0         # heat released into the gas per cycle
+      heat_release_j: 1000.0        # heat released into the gas per cycle (full load)
 skirt_solver:
   ros__parameters:
     piston:
@@ -51,8 +51,8 @@ skirt_solver:
       kinematic_viscosity_40c_cst: 100.0
       kinematic_viscosity_100c_cst: 11.0
     thermal:
-      liner_temperature_tdc_c: 150.0   # [ours] T_TDC, chosen so SAE-30 viscosity varies x2 TDC-BDC
-      liner_temperature_bdc_c: 116.5   # [ours] T_BDC
+      liner_temperature_tdc_c: 120.0   # [ours] T_TDC at 1000 rpm; SAE-30 viscosity varies x2.07 TDC-BDC
+      liner_temperature_bdc_c: 92.0    # [ours] T_BDC, near the coolant temperature
     contact:
       model: zhu_cheng              # zhu_cheng (P_c = 5.464e13 delta^1.0552) | general
       wave_height_m: 3.5e-6         # [T2] Omega

@@ -32,6 +32,8 @@ def add_arguments(parser):
     parser.add_argument('--config', help='params file (default: the packaged one)')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='override a skirt_solver parameter, e.g. grid.n_axial=16')
+    parser.add_argument('--rigid', action='store_true',
+                        help='elastic.enabled = false: the node solves the rigid skirt')
     parser.add_argument('--no-rerun', action='store_true', help='no Rerun recording')
     parser.add_argument('--timeout-s', type=float, default=0.0,
                         help='give up after this long (0 = estimated from the solver speed)')
@@ -88,6 +90,8 @@ def run(args):
         return 2
     params_file = Path(args.config) if args.config else default_config_dir() / 'skirt.yaml'
     overrides = [f'oil.name={args.oil}', f'engine.speed_rpm={args.rpm}'] + list(args.set)
+    if args.rigid:
+        overrides.append('elastic.enabled=false')
     try:
         flat = apply_overrides(load_params(params_file, 'skirt_solver'), overrides)
         config = SimConfig.from_flat(flat, load_oils())

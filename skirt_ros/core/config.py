@@ -85,7 +85,7 @@ PARAMETERS = (
     _p('pressure_model.wiebe_a', 5.0, float, 0.0, 50.0, '', 'Wiebe efficiency parameter a'),
     _p('pressure_model.wiebe_m', 2.0, float, 0.0, 10.0, '', 'Wiebe form factor m',
        low_inclusive=True),
-    _p('pressure_model.heat_release_j', 600.0, float, 0.0, 1e5, 'J',
+    _p('pressure_model.heat_release_j', 1000.0, float, 0.0, 1e5, 'J',
        'heat released into the gas per cycle (0 = motored)', low_inclusive=True),
     # piston
     _p('piston.skirt_length_m', 0.0338, float, 0.0, 0.5, 'm', 'skirt length L'),
@@ -124,9 +124,9 @@ PARAMETERS = (
     _p('oil.kinematic_viscosity_100c_cst', 11.0, float, 0.0, 1e5, 'cSt',
        'custom oil: kinematic viscosity at 100 degC', runtime_changeable=True),
     # thermal
-    _p('thermal.liner_temperature_tdc_c', 150.0, float, -40.0, 400.0, 'degC',
+    _p('thermal.liner_temperature_tdc_c', 120.0, float, -40.0, 400.0, 'degC',
        'Woschni liner temperature at the TDC position', low_inclusive=True),
-    _p('thermal.liner_temperature_bdc_c', 116.5, float, -40.0, 400.0, 'degC',
+    _p('thermal.liner_temperature_bdc_c', 92.0, float, -40.0, 400.0, 'degC',
        'Woschni liner temperature at the BDC position', low_inclusive=True),
     # contact
     Parameter('contact.model', 'zhu_cheng', str, choices=('zhu_cheng', 'general'),

@@ -19,10 +19,16 @@ def model(**changes):
     return CylinderPressureModel(CFG.engine, replace(CFG.pressure_model, **changes))
 
 
-def test_default_peak_is_about_4_mpa_10_to_15_deg_after_firing_tdc():
+def test_default_is_a_full_load_cycle_peaking_12_to_16_deg_after_firing_tdc():
+    """Full load of a spark-ignition engine: IMEP 1.0-1.2 MPa, MBT peak 12-16 deg ATDC."""
     peak_pa, at_deg = peak_pressure(model())
-    assert 3.8e6 < peak_pa < 4.2e6      # measured 4.05 MPa
-    assert 370.0 <= at_deg <= 375.0     # measured 372.7 deg
+    assert 5.4e6 < peak_pa < 5.9e6      # measured 5.65 MPa
+    assert 371.0 <= at_deg <= 377.0     # measured 374.0 deg
+    m = model()
+    phi = np.arange(0.0, 720.0 + 0.01, 0.01)
+    p, v = m.pressure_pa(phi), m.volume_m3(phi)
+    imep_pa = np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v)) / CFG.engine.displacement_m3
+    assert 1.0e6 < imep_pa < 1.2e6      # measured 1.11 MPa
 
 
 def test_motored_cycle_is_the_polytropic_law():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from skirt_ros.core.config import DEFAULTS
 from skirt_ros.core.rheology import (
     fit_vogel_cst, liner_temperature_c, oil_temperature_c, PAPER_OILS, VogelOil,
     walther_viscosity_cst)
@@ -55,13 +56,22 @@ def test_datasheet_fit_matches_astm_d341_at_the_third_point():
     assert fitted.kinematic_viscosity_cst(150.0) == pytest.approx(d341, rel=1e-12)
 
 
-def test_default_thermal_settings_give_a_viscosity_ratio_of_two():
-    oil = VogelOil.from_table(PAPER_OILS['SAE-30'])
-    stroke_m = 2 * 0.0418
-    t_tdc = oil_temperature_c(0.0, stroke_m, 150.0, 116.5)
-    t_bdc = oil_temperature_c(stroke_m, stroke_m, 150.0, 116.5)
-    ratio = oil.viscosity_pa_s(t_bdc) / oil.viscosity_pa_s(t_tdc)
-    assert ratio == pytest.approx(2.005, abs=0.005)
+def test_default_thermal_settings_give_a_viscosity_ratio_of_about_two():
+    """The paper's Fig. 4: viscosity varies about x2 between TDC and BDC, for every oil."""
+    t_top, t_bottom = DEFAULTS['thermal.liner_temperature_tdc_c'], \
+        DEFAULTS['thermal.liner_temperature_bdc_c']
+    stroke_m = 2 * DEFAULTS['engine.crank_radius_m']
+    t_tdc = oil_temperature_c(0.0, stroke_m, t_top, t_bottom)
+    t_bdc = oil_temperature_c(stroke_m, stroke_m, t_top, t_bottom)
+    assert (t_tdc, t_bdc) == (t_top, t_bottom)
+    for name, entry in PAPER_OILS.items():
+        oil = VogelOil.from_table(entry)
+        ratio = oil.viscosity_pa_s(t_bdc) / oil.viscosity_pa_s(t_tdc)
+        # Vogel: the density and a0 cancel in the ratio.
+        theta1, theta2 = entry['vogel_theta1_c'], entry['vogel_theta2_c']
+        assert ratio == pytest.approx(
+            np.exp(theta1 / (theta2 + t_bdc) - theta1 / (theta2 + t_tdc)), rel=1e-12)
+        assert 1.8 < ratio < 2.3, name  # SAE-20 1.88, SAE-30 2.07, SAE-50 2.26
 
 
 def test_woschni_profile_is_a_square_root_of_the_stroke_fraction():

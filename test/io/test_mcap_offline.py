@@ -79,7 +79,7 @@ def test_offline_run_equals_driving_the_simulation_directly(input_log, config, t
     path, model = input_log
     out = tmp_path / 'outputs.mcap'
     seen = []
-    n = offline.run_offline(Simulation(config), path, out,
+    n = offline.run_offline(Simulation.from_config(config), path, out,
                             on_step=lambda req, res, summ: seen.append((req, res, summ)))
     assert n == len(seen)
 
@@ -91,7 +91,7 @@ def test_offline_run_equals_driving_the_simulation_directly(input_log, config, t
         assert request.cylinder_pressure_pa == pytest.approx(
             model.pressure_pa(request.crank_angle_deg), rel=1e-9)
 
-    direct = Simulation(config)
+    direct = Simulation.from_config(config)
     summaries = []
     for request, result, summary in seen:
         expected = direct.step(request.crank_angle_deg, request.cylinder_pressure_pa,

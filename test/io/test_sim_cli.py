@@ -77,7 +77,7 @@ def test_sim_on_a_recorded_log_writes_the_live_topics(tmp_path):
     assert main(argv) == 0
     states = [m.decode() for m in mcap_read.read_messages(out, [offline.STATE_TOPIC])]
     seen = []
-    offline.run_offline(Simulation(config), log_path,
+    offline.run_offline(Simulation.from_config(config), log_path,
                         on_step=lambda req, res, summ: seen.append(res))
     assert [s.crank_angle_deg for s in states] == [float(d) for d in range(100, 161, 5)]
     assert [s.friction_force_n for s in states] == [r.friction_force_n for r in seen]

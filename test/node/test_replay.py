@@ -243,7 +243,7 @@ def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
         log.write(offline.PRESSURE_TOPIC, pressure, t + 1)
     log.close()
     expected = []
-    offline.run_offline(Simulation(config), inputs,
+    offline.run_offline(Simulation.from_config(config), inputs,
                         on_step=lambda req, res, summ: expected.append(res))
 
     node = subprocess.Popen(

@@ -142,8 +142,13 @@ def probe(ros_domain_id):
 
 
 def offline_states(config, states, changes=()):
-    """Step a fresh Simulation with each published state's inputs; changes: {index: fn}."""
-    sim = Simulation(config)
+    """
+    Step a fresh Simulation with each published state's inputs; changes: {index: fn}.
+
+    It is built as `skirt sim` and the study build it (Simulation.from_config), so
+    equal outputs show that the node solves the same model, elastic skirt included.
+    """
+    sim = Simulation.from_config(config)
     out, summaries = [], []
     for i, s in enumerate(states):
         for fn in dict(changes).get(i, ()):
@@ -237,6 +242,22 @@ def test_film_every_n_steps(live):
     assert [f.crank_angle_deg for f in films] == [20.0 * k for k in range(36)] + [0.0]
     assert {(f.n_axial, f.n_circumferential) for f in films} == {(12, 16)}
     assert len(films[0].film_thickness_m) == 12 * 16
+
+
+def test_default_node_publishes_the_elastic_deformation_of_the_offline_model(live):
+    """With the defaults (elastic skirt on) the node's films deform, as offline they do."""
+    config = sim_config(*GRID)
+    assert config.elastic.enabled
+    offline, _ = offline_states(config, live['states'])
+    by_angle = {(r.cycle, r.crank_angle_deg): r for r in offline}
+    peak = 0.0
+    for film in live['films']:
+        want = by_angle[(film.cycle, film.crank_angle_deg)].elastic_deformation_m
+        got = np.asarray(film.elastic_deformation_m, dtype=np.float64).reshape(want.shape)
+        # float32 on the wire
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-12)
+        peak = max(peak, float(np.max(np.abs(want))))
+    assert peak > 1e-6  # micrometres near firing TDC: the skirt does give way
 
 
 def _rrd_crank_angles(path, entity):
