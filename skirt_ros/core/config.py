@@ -85,7 +85,7 @@ PARAMETERS = (
     _p('pressure_model.wiebe_a', 5.0, float, 0.0, 50.0, '', 'Wiebe efficiency parameter a'),
     _p('pressure_model.wiebe_m', 2.0, float, 0.0, 10.0, '', 'Wiebe form factor m',
        low_inclusive=True),
-    _p('pressure_model.heat_release_j', 600.0, float, 0.0, 1e5, 'J',
+    _p('pressure_model.heat_release_j', 1000.0, float, 0.0, 1e5, 'J',
        'heat released into the gas per cycle (0 = motored)', low_inclusive=True),
     # piston
     _p('piston.skirt_length_m', 0.0338, float, 0.0, 0.5, 'm', 'skirt length L'),
@@ -124,9 +124,9 @@ PARAMETERS = (
     _p('oil.kinematic_viscosity_100c_cst', 11.0, float, 0.0, 1e5, 'cSt',
        'custom oil: kinematic viscosity at 100 degC', runtime_changeable=True),
     # thermal
-    _p('thermal.liner_temperature_tdc_c', 150.0, float, -40.0, 400.0, 'degC',
+    _p('thermal.liner_temperature_tdc_c', 120.0, float, -40.0, 400.0, 'degC',
        'Woschni liner temperature at the TDC position', low_inclusive=True),
-    _p('thermal.liner_temperature_bdc_c', 116.5, float, -40.0, 400.0, 'degC',
+    _p('thermal.liner_temperature_bdc_c', 92.0, float, -40.0, 400.0, 'degC',
        'Woschni liner temperature at the BDC position', low_inclusive=True),
     # contact
     Parameter('contact.model', 'zhu_cheng', str, choices=('zhu_cheng', 'general'),
@@ -176,7 +176,8 @@ PARAMETERS = (
     _p('solver.max_cycles', 12, int, 1, 1000, '', 'cycles run at most by --until-periodic',
        low_inclusive=True),
     # elastic
-    Parameter('elastic.enabled', False, bool, description='elastic skirt on or off'),
+    Parameter('elastic.enabled', True, bool,
+              description='elastic skirt on (the paper\'s model) or off (rigid, --rigid)'),
     _p('elastic.youngs_modulus_pa', 7.0e10, float, 0.0, 1e13, 'Pa', 'skirt Young modulus'),
     _p('elastic.poisson_ratio', 0.33, float, 0.0, 0.5, '', 'skirt Poisson ratio',
        low_inclusive=True, high_inclusive=False),
@@ -185,10 +186,6 @@ PARAMETERS = (
               description='compliance matrix file to import (empty = compute by FE)'),
     _p('elastic.rank', 0, int, 0, 10000, '', 'low-rank compliance rank (0 = dense)',
        low_inclusive=True),
-    _p('elastic.relaxation', 0.5, float, 0.0, 1.0, '',
-       'starting under-relaxation of the film-deformation fixed point (Aitken-adapted)'),
-    _p('elastic.max_iterations', 50, int, 1, 10000, '',
-       'deformation iterations per step at most'),
     Parameter('elastic.cache_dir', '', str,
               description='cache directory of computed compliance matrices (empty = none)'),
 )
@@ -429,8 +426,6 @@ class ElasticConfig:
     wall_thickness_m: float
     matrix_path: str
     rank: int
-    relaxation: float
-    max_iterations: int
     cache_dir: str
 
 
