@@ -16,21 +16,34 @@ Bad input (the policy per case; each case counts under its reason):
 - ``zero_stamp``: header stamp 0: sample dropped.
 - ``stamp_out_of_order``: stamp not later than the previous accepted sample of
   the same topic: sample dropped.
+- ``pressure_too_high``: pressure above `max_pressure_pa`: sample dropped.
 - ``angle_backwards`` / ``angle_jump``: the angle went back, or forward by
-  more than `max_angle_jump_deg`: sample dropped. Two consecutive samples that
-  agree with each other but not with the last good one re-synchronize the
-  stepper (a restarted producer); steps across the gap are not made and count
-  as ``steps_skipped``.
+  more than `max_angle_jump_deg`: sample dropped.
+- ``time_gap``: the sample comes later after the previous one than the engine
+  needs for `max_angle_jump_deg` at the last good speed (or at `min_speed_rpm`
+  before the first speed), so the angle cannot tell how far the crank turned
+  meanwhile (a producer that stalled or restarted): sample dropped.
+- Two consecutive samples that agree with each other but not with the last
+  good one (backwards, jump or time gap) re-synchronize the stepper; steps
+  across the gap are not made and count as ``steps_skipped``, and the first step
+  after it says ``after_gap`` (the solver restarts its time integration there).
+  A sample stamped before the last good one never re-synchronizes: the stepper
+  does not go back in time (a clock stepped back resumes once its stamps pass
+  the last good one).
 - ``speed_absurd``: speed (from the message, or derived from the angle rate
   when the message says <= 0) outside [min_speed_rpm, max_speed_rpm]: the step
   uses the last good speed, or is skipped when there is none.
 - ``pressure_timeout``: no pressure sample within `pressure_timeout_s` of the
   step's stamp (none arrived since, or the samples around it are further apart
   than that): the step uses the last good pressure from before the gap, or is
-  skipped when no pressure ever arrived.
+  skipped when no pressure ever arrived. Such a step says ``pressure_source =
+  'last_good'`` (SkirtState.pressure_stale).
+
+`add_block` takes a block of samples (skirt_msgs/CrankPressureBlock) through the
+same policy, sample by sample.
 """
 
-from collections import Counter, deque
+from collections import Counter, deque, namedtuple
 from dataclasses import dataclass
 import math
 import threading
@@ -40,6 +53,7 @@ FULL_CYCLE_DEG = 720.0
 POLICY = {
     'non_finite': 'NaN or inf value: sample dropped',
     'negative_pressure': 'negative absolute pressure: sample dropped',
+    'pressure_too_high': 'cylinder pressure above max_pressure_pa: sample dropped',
     'angle_out_of_range': 'crank angle outside [0, 720) deg: sample dropped',
     'zero_stamp': 'header stamp is zero: sample dropped',
     'stamp_out_of_order': 'stamp not after the previous sample: sample dropped',
@@ -47,9 +61,13 @@ POLICY = {
                        'next sample follows it)',
     'angle_jump': 'crank angle jumped forward: sample dropped (re-synchronizes if the next '
                   'sample follows it)',
+    'time_gap': 'crank samples stopped for longer than max_angle_jump_deg takes: sample '
+                'dropped (re-synchronizes if the next sample follows it; the solver restarts '
+                'after the gap)',
     'speed_absurd': 'engine speed out of range: step uses the last good speed',
     'pressure_timeout': 'no cylinder pressure within the timeout: step uses the last good '
                         'pressure',
+    'block_lengths': 'crank-pressure block with arrays of different lengths: block dropped',
 }
 REJECT_REASONS = tuple(POLICY)
 _ANGLE_EPS_DEG = 1e-9
@@ -64,6 +82,7 @@ class StepperConfig:
     min_speed_rpm: float = 10.0
     max_speed_rpm: float = 20000.0
     pressure_timeout_s: float = 0.1
+    max_pressure_pa: float = 3.0e7
     pressure_buffer_size: int = 4096
 
     def __post_init__(self):
@@ -78,6 +97,8 @@ class StepperConfig:
             raise ValueError('speed limits: need 0 < min_speed_rpm < max_speed_rpm')
         if not self.pressure_timeout_s > 0:
             raise ValueError(f'pressure_timeout_s = {self.pressure_timeout_s}: must be > 0')
+        if not self.max_pressure_pa > 0:
+            raise ValueError(f'max_pressure_pa = {self.max_pressure_pa}: must be > 0')
         if self.pressure_buffer_size < 2:
             raise ValueError('pressure_buffer_size: must be >= 2')
 
@@ -89,7 +110,12 @@ class StepperConfig:
 
 @dataclass(frozen=True)
 class StepRequest:
-    """One solver step: the inputs of `Simulation.step` and the crank step's stamp."""
+    """
+    One solver step: the inputs of `Simulation.step` and the crank step's stamp.
+
+    after_gap: the input had a gap (or a restart) since the step before, so the
+    solver must not integrate across it (`Simulation.resume_after_gap`).
+    """
 
     step_index: int
     crank_angle_deg: float
@@ -98,13 +124,11 @@ class StepRequest:
     cylinder_pressure_pa: float
     speed_source: str = 'message'
     pressure_source: str = 'measured'
+    after_gap: bool = False
 
 
-@dataclass(frozen=True)
-class _Crank:
-    stamp_ns: int
-    unwrapped_deg: float
-    speed_rpm: float
+# One accepted crank sample, its angle unwrapped (counting on past 720 deg).
+_Crank = namedtuple('_Crank', ['stamp_ns', 'unwrapped_deg', 'speed_rpm'])
 
 
 class CrankStepper:
@@ -113,8 +137,11 @@ class CrankStepper:
     def __init__(self, config=None):
         """Start with no sample seen."""
         self.config = config or StepperConfig()
-        self.received = Counter()
+        self.crank_received = 0
+        self.pressure_received = 0
+        self.blocks_received = 0
         self.rejected = Counter()
+        self.rejected_total = 0
         self.steps_made = 0
         self.steps_skipped = 0
         self.resyncs = 0
@@ -126,41 +153,95 @@ class CrankStepper:
         self._last_pressure_stamp_ns = 0
         self._last_good_pressure_pa = None
         self._last_good_speed_rpm = None
+        self._gap_pending = False   # the next step to be made follows a gap
+        self._timeout_ns = self.config.pressure_timeout_s * 1e9
 
     # -- crank angle -------------------------------------------------------
 
     def add_crank(self, stamp_ns, angle_deg, speed_rpm):
         """Take one crank sample; return the steps now ready, in order."""
-        self.received['crank'] += 1
+        self.crank_received += 1
+        last = self._last
+        # The common case inline (a sample that follows the last one, no step angle passed):
+        # 1 deg samples at 6000 rpm are 36,000 calls per second. Anything else, and NaN
+        # (every comparison with it is false), takes the checked path below.
+        if last is not None and 0.0 <= angle_deg < FULL_CYCLE_DEG and \
+                -math.inf < speed_rpm < math.inf:
+            cfg = self.config
+            dt_ns = stamp_ns - last.stamp_ns
+            delta = (angle_deg - last.unwrapped_deg) % FULL_CYCLE_DEG
+            speed = self._last_good_speed_rpm or cfg.min_speed_rpm
+            if 0 < dt_ns and dt_ns * speed * 6e-9 <= cfg.max_angle_jump_deg \
+                    and delta <= cfg.max_angle_jump_deg:
+                self._candidate = None
+                sample = _Crank(stamp_ns, last.unwrapped_deg + delta, speed_rpm)
+                step = cfg.step_deg
+                next_step_deg = (math.floor(last.unwrapped_deg / step + _ANGLE_EPS_DEG) + 1) * step
+                if sample.unwrapped_deg + _ANGLE_EPS_DEG >= next_step_deg:
+                    self._schedule(last, sample)
+                self._last = sample
+                return self._release(stamp_ns) if self._waiting else []
+        return self._add_crank_checked(stamp_ns, angle_deg, speed_rpm)
+
+    def _add_crank_checked(self, stamp_ns, angle_deg, speed_rpm):
+        """add_crank with every check, for the first sample and for bad ones."""
         if not (math.isfinite(angle_deg) and math.isfinite(speed_rpm)):
             return self._reject('non_finite')
         if not 0.0 <= angle_deg < FULL_CYCLE_DEG:
             return self._reject('angle_out_of_range')
         if stamp_ns <= 0:
             return self._reject('zero_stamp')
-        if self._last is None:
+        last = self._last
+        if last is None:
             self._start(_Crank(stamp_ns, angle_deg, speed_rpm))
             return self._release(stamp_ns)
-        reason, sample = self._follow(self._last, stamp_ns, angle_deg, speed_rpm)
+        reason, sample = self._follow(last, stamp_ns, angle_deg, speed_rpm)
         if reason is None:
             self._candidate = None
-            self._schedule(self._last, sample)
+            self._schedule(last, sample)
             self._last = sample
+        elif reason == 'stamp_out_of_order':
+            # Never a candidate: re-synchronizing on it would step back in time.
+            return self._reject(reason)
         elif not self._resync(stamp_ns, angle_deg, speed_rpm):
             self._candidate = (stamp_ns, angle_deg, speed_rpm)
             return self._reject(reason)
         return self._release(stamp_ns)
 
+    def add_block(self, stamps_ns, angles_deg, pressures_pa, speed_rpm):
+        """
+        Take a block of samples (one stamp, angle and pressure each); return the steps ready.
+
+        Each sample goes through add_pressure, then add_crank, so a block is taken
+        exactly as the same samples on the two per-sample topics would be.
+        """
+        self.blocks_received += 1
+        if not len(stamps_ns) == len(angles_deg) == len(pressures_pa):
+            return self._reject('block_lengths')
+        ready = []
+        add_pressure, add_crank = self.add_pressure, self.add_crank
+        for stamp_ns, angle_deg, pressure_pa in zip(stamps_ns, angles_deg, pressures_pa):
+            ready += add_pressure(stamp_ns, pressure_pa)
+            ready += add_crank(stamp_ns, angle_deg, speed_rpm)
+        return ready
+
     def _reject(self, reason):
         self.rejected[reason] += 1
+        self.rejected_total += 1
         return []
 
     def _follow(self, last, stamp_ns, angle_deg, speed_rpm):
         """Place a sample after `last`: (None, sample) when it follows, else (reason, None)."""
-        if stamp_ns <= last.stamp_ns:
+        dt_ns = stamp_ns - last.stamp_ns
+        if dt_ns <= 0:
             return 'stamp_out_of_order', None
+        cfg = self.config
+        speed = self._last_good_speed_rpm or cfg.min_speed_rpm
+        # The time the engine needs for max_angle_jump_deg: beyond it the angle is ambiguous.
+        if dt_ns * speed * 6e-9 > cfg.max_angle_jump_deg:
+            return 'time_gap', None
         delta = (angle_deg - last.unwrapped_deg) % FULL_CYCLE_DEG
-        if delta > self.config.max_angle_jump_deg:
+        if delta > cfg.max_angle_jump_deg:
             backwards = delta >= FULL_CYCLE_DEG / 2
             return ('angle_backwards' if backwards else 'angle_jump'), None
         return None, _Crank(stamp_ns, last.unwrapped_deg + delta, speed_rpm)
@@ -176,6 +257,7 @@ class CrankStepper:
             return False
         self._candidate = None
         self.resyncs += 1
+        self._gap_pending = True
         old_deg = self._last.unwrapped_deg
         start_deg = old_deg + ((c_angle - old_deg) % FULL_CYCLE_DEG or FULL_CYCLE_DEG)
         step = self.config.step_deg
@@ -236,7 +318,7 @@ class CrankStepper:
             if cfg.min_speed_rpm <= speed <= cfg.max_speed_rpm:
                 self._last_good_speed_rpm = speed
                 return speed, source
-            self.rejected['speed_absurd'] += 1
+            self._reject('speed_absurd')
         if self._last_good_speed_rpm is None:
             return None, source
         return self._last_good_speed_rpm, 'last_good'
@@ -245,25 +327,27 @@ class CrankStepper:
 
     def add_pressure(self, stamp_ns, pressure_pa):
         """Take one pressure sample; return the steps now ready, in order."""
-        self.received['pressure'] += 1
-        if not math.isfinite(pressure_pa):
-            reason = 'non_finite'
-        elif pressure_pa < 0.0:
-            reason = 'negative_pressure'
-        elif stamp_ns <= 0:
-            reason = 'zero_stamp'
-        elif stamp_ns <= self._last_pressure_stamp_ns:
-            reason = 'stamp_out_of_order'
-        else:
-            reason = None
-        if reason:
-            self.rejected[reason] += 1
-            return []
+        self.pressure_received += 1
+        # NaN fails every comparison; a stamp after the last good one (>= 0) is not zero.
+        if not (0.0 <= pressure_pa <= self.config.max_pressure_pa
+                and stamp_ns > self._last_pressure_stamp_ns):
+            if not math.isfinite(pressure_pa):
+                return self._reject('non_finite')
+            if pressure_pa < 0.0:
+                return self._reject('negative_pressure')
+            if pressure_pa > self.config.max_pressure_pa:
+                return self._reject('pressure_too_high')
+            if stamp_ns <= 0:
+                return self._reject('zero_stamp')
+            return self._reject('stamp_out_of_order')
         self._last_pressure_stamp_ns = stamp_ns
         self._last_good_pressure_pa = pressure_pa
-        self._pressure.append((stamp_ns, pressure_pa))
-        while len(self._pressure) > self.config.pressure_buffer_size:
-            self._pressure.popleft()
+        buf = self._pressure
+        buf.append((stamp_ns, pressure_pa))
+        if len(buf) > self.config.pressure_buffer_size:
+            buf.popleft()
+        if not self._waiting:
+            return []
         return self._release(None)
 
     def _pressure_at(self, stamp_ns, timeout_ns):
@@ -289,7 +373,7 @@ class CrankStepper:
     def _release(self, crank_stamp_ns):
         """Pop the waiting steps whose pressure is known or has timed out."""
         ready = []
-        timeout_ns = self.config.pressure_timeout_s * 1e9
+        timeout_ns = self._timeout_ns
         while self._waiting:
             k, angle, stamp, speed, speed_source = self._waiting[0]
             paired = self._pressure_at(stamp, timeout_ns)
@@ -299,14 +383,22 @@ class CrankStepper:
                 paired = (self._last_good_pressure_pa, 'last_good')
             pressure, source = paired
             if source == 'last_good':
-                self.rejected['pressure_timeout'] += 1
+                self._reject('pressure_timeout')
             self._waiting.popleft()
             if pressure is None:
                 self.steps_skipped += 1
                 continue
             self.steps_made += 1
-            ready.append(StepRequest(k, angle, stamp, speed, pressure, speed_source, source))
+            after_gap, self._gap_pending = self._gap_pending, False
+            ready.append(StepRequest(k, angle, stamp, speed, pressure, speed_source, source,
+                                     after_gap))
         return ready
+
+    @property
+    def received(self):
+        """Count the samples (and blocks) taken, valid or not, by kind."""
+        return {'crank': self.crank_received, 'pressure': self.pressure_received,
+                'block': self.blocks_received}
 
     @property
     def waiting_steps(self):

@@ -66,7 +66,7 @@ def test_several_steps_between_two_messages():
 
 def test_pressure_is_interpolated_to_the_step_stamp_whichever_arrives_first():
     def p_of(t):
-        return 2e5 + 3.0 * (t - T0_NS)
+        return 2e5 + 0.3 * (t - T0_NS)  # up to 5 MPa at 100 deg
 
     # crank first, pressure later, and at other stamps (every 0.7 deg)
     st = CrankStepper()
@@ -239,7 +239,7 @@ def test_pressure_buffer_and_waiting_steps_stay_bounded():
 
 @pytest.mark.parametrize('kwargs', [
     {'step_deg': 7.0}, {'step_deg': 0.0}, {'max_angle_jump_deg': 400.0},
-    {'min_speed_rpm': 0.0}, {'pressure_timeout_s': 0.0}])
+    {'min_speed_rpm': 0.0}, {'pressure_timeout_s': 0.0}, {'max_pressure_pa': 0.0}])
 def test_bad_limits_are_refused_with_the_name(kwargs):
     with pytest.raises(ValueError, match=next(iter(kwargs)).split('_')[0]):
         StepperConfig(**kwargs)
@@ -262,3 +262,155 @@ def test_step_queue_skips_whole_cycles_when_full():
     assert q.steps_dropped == 24 - 4 and q.cycles_skipped == 1
     q.close()
     assert q.get(None) is None
+
+
+# -- gaps, restarts and implausible input (issue 16) ----------------------------------------
+
+def feed(stepper, stamps_ns, angles_deg, pressure=lambda t: 1e5, speed=RPM):
+    """Feed one pressure and one crank sample per (stamp, angle); return the steps made."""
+    steps = []
+    for t, a in zip(stamps_ns, angles_deg):
+        steps += stepper.add_pressure(t, pressure(t))
+        steps += stepper.add_crank(t, a % 720.0, speed)
+    return steps
+
+
+def test_a_300_deg_gap_resumes_after_it_without_steps_across():
+    st = CrankStepper()
+    before = run(st, 0.0, 401)                        # 0..400 deg
+    # 50 ms without samples at 1000 rpm: the crank turned 300 deg meanwhile
+    after = feed(st, [stamp(d) for d in range(701, 760)], range(701, 760))
+    assert st.rejected == {'time_gap': 1}             # 15 ms (90 deg) is the longest wait
+    assert st.resyncs == 1
+    assert before[-1].crank_angle_deg == 400.0
+    assert [s.crank_angle_deg for s in after] == [5.0 * k for k in range(141, 144)] + \
+        [5.0 * k for k in range(0, 8)]                # from 705 deg on, nothing before
+    assert [s.after_gap for s in after] == [True] + [False] * 10
+    assert st.steps_skipped == (705 - 405) // 5
+    assert all(b.stamp_ns > a.stamp_ns for a, b in zip(before + after, (before + after)[1:]))
+
+
+def test_a_restart_5_s_later_is_a_time_gap_not_49_deg_of_invented_steps():
+    st = CrankStepper()
+    run(st, 0.0, 201)                                 # last good sample: 200 deg
+    t_restart = stamp(200) + 5 * 10**9
+    # the new engine starts 49 deg further on, 5 s later
+    after = feed(st, [t_restart + stamp(i) - T0_NS for i in range(40)],
+                 [249.0 + i for i in range(40)])
+    assert st.rejected == {'time_gap': 1} and st.resyncs == 1
+    # no step between 200 and 249 deg: none is invented with the stale pressure
+    assert after[0].crank_angle_deg == 250.0 and after[0].after_gap
+    assert all(s.stamp_ns > t_restart for s in after)
+    assert not any(s.after_gap for s in after[1:])
+    assert st.steps_skipped == (245 - 205) // 5 + 1
+
+
+def test_a_single_late_sample_is_dropped_and_the_stream_goes_on():
+    # One sample 20 ms late (a stamp glitch) is a time gap; the next one follows the
+    # last good sample again, so nothing re-synchronizes.
+    st = CrankStepper()
+    run(st, 0.0, 101)
+    assert st.add_crank(stamp(100) + 20_000_000, 101.0, RPM) == []
+    steps = feed(st, [stamp(d) for d in range(101, 111)], range(101, 111))
+    assert st.rejected == {'time_gap': 1} and st.resyncs == 0
+    assert [s.crank_angle_deg for s in steps] == [105.0, 110.0]
+    assert not any(s.after_gap for s in steps)
+
+
+def test_the_time_gap_scales_with_the_speed():
+    # At 6000 rpm, 90 deg take 2.5 ms: a 3 ms gap is one; at 1000 rpm it is 18 deg.
+    ns_per_deg_6000 = 1e9 / 36000.0
+    fast = CrankStepper()
+    feed(fast, [T0_NS + round(d * ns_per_deg_6000) for d in range(50)], range(50),
+         speed=6000.0)
+    fast.add_crank(T0_NS + round(49 * ns_per_deg_6000) + 3_000_000, 50.0, 6000.0)
+    assert fast.rejected == {'time_gap': 1}
+    slow = CrankStepper()
+    run(slow, 0.0, 50)
+    assert slow.add_crank(stamp(49) + 3_000_000, 50.0, RPM) == []  # a step at 50 waits
+    assert slow.rejected == {}
+
+
+def test_stamps_1_s_backwards_for_10_samples_never_step_into_the_past():
+    st = CrankStepper()
+    steps = run(st, 0.0, 201)
+    last_stamp = steps[-1].stamp_ns
+    # 10 samples that follow each other, stamped 1 s in the past
+    back = feed(st, [stamp(d) - 10**9 for d in range(201, 211)], range(201, 211))
+    assert back == [] and st.resyncs == 0
+    assert st.rejected == {'stamp_out_of_order': 20}  # crank and pressure, 10 each
+    later = feed(st, [stamp(d) for d in range(211, 231)], range(211, 231))
+    assert [s.crank_angle_deg for s in later] == [205.0 + 5 * k for k in range(6)]
+    assert all(s.stamp_ns > last_stamp for s in later)
+    assert not any(s.after_gap for s in later)
+
+
+@pytest.mark.parametrize('bad', [1e8, 1e9])
+def test_pressure_above_the_plausible_maximum_is_dropped_and_counted(bad):
+    st = CrankStepper()
+    assert st.add_pressure(stamp(0), 1e5) == []
+    assert st.add_pressure(stamp(2), 2e7) == []       # a diesel's peak: kept
+    assert st.add_pressure(stamp(4), bad) == []
+    st.add_pressure(stamp(10), 1e5)
+    steps = [s for i in range(11) for s in st.add_crank(stamp(i), float(i), RPM)]
+    # 5 deg lies between the samples at 2 and 10 deg; the one at 4 deg is gone
+    assert [s.cylinder_pressure_pa for s in steps] == pytest.approx(
+        [1e5, 2e7 + (1e5 - 2e7) * 3 / 8, 1e5], rel=1e-6)
+    assert st.rejected == {'pressure_too_high': 1}
+    limit = CrankStepper(StepperConfig(max_pressure_pa=2e8))
+    assert limit.add_pressure(stamp(0), 1e8) == [] and limit.rejected == {}
+
+
+def test_steps_with_the_last_good_pressure_say_so():
+    cfg = StepperConfig(pressure_timeout_s=0.01)
+    st = CrankStepper(cfg)
+    run(st, 0.0, 11)
+    steps = [s for i in range(11, 200) for s in st.add_crank(stamp(i), float(i), RPM)]
+    stale = [s for s in steps if s.pressure_source == 'last_good']
+    assert stale and len(stale) == st.rejected['pressure_timeout']
+
+
+def test_a_block_is_taken_exactly_like_the_same_samples_one_by_one():
+    def p_of(t):
+        return 1e5 + 0.1 * (t - T0_NS)  # up to 1.4e7 Pa
+
+    stamps = [stamp(d) for d in range(800)]
+    degrees = list(range(800))
+    degrees[300] = 250.0                              # a sample backwards
+    stamps[400] = stamps[399]                         # one stamped like the one before
+    one_by_one = CrankStepper()
+    expected = feed(one_by_one, stamps, degrees, pressure=p_of)
+    blocks = CrankStepper()
+    got = []
+    for i in range(0, len(degrees), 72):
+        got += blocks.add_block(stamps[i:i + 72], [d % 720.0 for d in degrees[i:i + 72]],
+                                [p_of(t) for t in stamps[i:i + 72]], RPM)
+    assert got == expected and len(got) == 160
+    assert blocks.rejected == one_by_one.rejected == {'angle_backwards': 1,
+                                                      'stamp_out_of_order': 2}
+    assert blocks.received == {'crank': 800, 'pressure': 800, 'block': 12}
+    assert blocks.add_block([1, 2], [1.0], [1e5, 1e5], RPM) == []
+    assert blocks.rejected['block_lengths'] == 1
+
+
+def test_a_ramp_to_6000_rpm_with_lost_samples_never_asks_for_a_long_step():
+    # 1000 -> 6000 rpm in 3.4 s, 1 deg samples, 30 % lost at random and a burst of 400
+    # lost: every step follows the one before by 5 deg, or says it follows a gap.
+    import random
+    rng = random.Random(16)
+    st = CrankStepper()
+    t_s, deg, steps = 1.0, 0.0, []
+    while t_s < 1.0 + 3.4 + 0.5:
+        rpm = 1000.0 + 5000.0 * min(1.0, (t_s - 1.0) / 3.4)
+        t_s += 1.0 / (6.0 * rpm)
+        deg += 1.0
+        lost = rng.random() < 0.3 or 20_000 <= deg < 20_400
+        if not lost:
+            t = round(t_s * 1e9)
+            steps += st.add_pressure(t, 1e5)
+            steps += st.add_crank(t, deg % 720.0, rpm)
+    assert st.resyncs == 1 and sum(s.after_gap for s in steps) == 1
+    advances = [(b.crank_angle_deg - a.crank_angle_deg) % 720.0
+                for a, b in zip(steps, steps[1:]) if not b.after_gap]
+    assert set(advances) == {5.0}
+    assert len(steps) == st.steps_made > 0.95 * deg / 5
