@@ -1,17 +1,22 @@
 """
-Input load of skirt_node: highest crank/pressure rate received without loss while solving.
+Input load of skirt_node: inputs received against sent, steps solved against expected.
 
-Starts skirt_node (solver in its worker thread, busy the whole time because the inputs
-outrun it) and, for each rate factor, a virtual_engine at 1 deg resolution and
-1000 rpm (rate factor 1 = 6 kHz per topic) for a few cycles. The node's /diagnostics
-counters give the samples received; a trial is loss-free when they equal the samples
-published on both topics. Prints JSON with the command that produced it.
+Starts skirt_node (rigid skirt unless --set says otherwise) and, for each rate
+factor, a virtual_engine at 1 deg resolution and --rpm (1000 rpm at rate factor 1 =
+6 kHz per topic) for --cycles cycles, on the per-sample topics or, with
+--block-samples N, as CrankPressureBlock messages of N samples. The node's
+/diagnostics counters give the samples received and the steps solved; a trial is
+loss-free when every sample published arrived, and complete when every 5 deg step
+of them was solved. --soak-s S runs one trial of S seconds at rate factor 1 and
+samples the node's memory (VmRSS) every 10 s. CPU shares of the node and the
+engine come from /proc. Prints JSON with the command that produced it.
 Usage: python benchmarks/bench_node_load.py [--cycles 10] [--rate-factors 0.5 1 2 4]
-       [--set grid.n_axial=12 ...]
+       [--rpm 1000] [--block-samples 72] [--soak-s 600] [--set grid.n_axial=12 ...]
 """
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import platform
@@ -20,6 +25,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -31,7 +37,9 @@ from skirt_ros.cli.demo import lock_free_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = str(REPO / 'config' / 'skirt.yaml')
-DESIGN_RATE_HZ = 6000.0  # 1 deg at 1000 rpm
+STEP_DEG = 5.0
+RESOLUTION_DEG = 1.0
+CLOCK_TICKS = os.sysconf('SC_CLK_TCK')
 
 
 def ros_cmd(module, params):
@@ -67,32 +75,126 @@ class DiagnosticsProbe:
         self.count += 1
 
     def settled(self, timeout_s=15.0):
-        """Counters once two consecutive reports agree on the samples received."""
+        """Counters once two consecutive reports agree on samples received and steps solved."""
         end = time.monotonic() + timeout_s
         last = None
         while time.monotonic() < end:
             n = self.count
             while self.count == n and time.monotonic() < end:
                 time.sleep(0.05)
-            now = (self.latest.get('crank_angle_received'),
-                   self.latest.get('cylinder_pressure_received'))
-            if now == last:
+            now = tuple(self.latest.get(k) for k in (
+                'crank_angle_received', 'cylinder_pressure_received', 'steps_solved',
+                'steps_queued'))
+            if now == last and now[-1] == '0':
                 return dict(self.latest)
             last = now
         return dict(self.latest)
 
 
-def received(values):
-    return int(values['crank_angle_received']), int(values['cylinder_pressure_received'])
+class ProcStat:
+    """CPU seconds and resident memory of a process, from /proc."""
+
+    def __init__(self, pid):
+        self.pid = pid
+
+    def cpu_s(self):
+        try:
+            fields = Path(f'/proc/{self.pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            return math.nan
+        return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+    def rss_mb(self):
+        try:
+            for line in Path(f'/proc/{self.pid}/status').read_text().splitlines():
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) / 1024.0
+        except OSError:
+            pass
+        return math.nan
+
+
+COUNTERS = ('crank_angle_received', 'cylinder_pressure_received', 'steps_solved',
+            'steps_dropped', 'cycles_skipped', 'resyncs', 'gaps_resumed', 'not_converged',
+            'solver_errors')
+
+
+def counters(values):
+    return {k: int(values.get(k, 0)) for k in COUNTERS}
+
+
+def run_trial(args, factor, probe, node_stat, base, cycles):
+    """Run one virtual_engine to its end; return the trial's figures and the new base."""
+    engine_params = [f'cycles:={cycles}', f'rate_factor:={factor}',
+                     f'resolution_deg:={RESOLUTION_DEG}', f'engine.speed_rpm:={args.rpm}',
+                     'wait_for_subscribers:=1', f'block_samples:={args.block_samples}']
+    with tempfile.TemporaryFile('w+') as log:
+        engine = subprocess.Popen(ros_cmd('skirt_ros.virtual_engine', engine_params),
+                                  stdout=log, stderr=subprocess.STDOUT, text=True)
+        engine_stat = ProcStat(engine.pid)
+        node_cpu0, t0 = node_stat.cpu_s(), time.monotonic()
+        engine_cpu = 0.0
+        rss = []
+        next_rss = t0
+        while engine.poll() is None:
+            engine_cpu = max(engine_cpu, engine_stat.cpu_s())
+            if time.monotonic() >= next_rss:
+                rss.append(round(node_stat.rss_mb(), 1))
+                next_rss += 10.0
+            time.sleep(0.2)
+        wall_s = time.monotonic() - t0
+        node_cpu = node_stat.cpu_s() - node_cpu0
+        log.seek(0)
+        text = log.read()
+    match = re.search(r'published (\d+) samples in ([\d.]+) s', text)
+    if engine.returncode != 0 or match is None:
+        raise RuntimeError(f'virtual_engine failed: {text[-500:]}')
+    published, engine_wall_s = int(match.group(1)), float(match.group(2))
+    values = probe.settled(60.0)
+    now = counters(values)
+    got = {k: now[k] - base[k] for k in COUNTERS}
+    rss.append(round(node_stat.rss_mb(), 1))
+    expected_steps = math.floor((published - 1) * RESOLUTION_DEG / STEP_DEG) + 1
+    trial = {
+        'rate_factor': factor, 'rpm': args.rpm, 'block_samples': args.block_samples,
+        'target_rate_hz_per_topic': args.rpm * 6.0 / RESOLUTION_DEG * factor,
+        'achieved_rate_hz_per_topic': published / engine_wall_s,
+        'engine_time_s': (published - 1) * RESOLUTION_DEG / (6.0 * args.rpm),
+        'published': published,
+        'crank_angle_received': got['crank_angle_received'],
+        'cylinder_pressure_received': got['cylinder_pressure_received'],
+        'loss_free': (got['crank_angle_received'], got['cylinder_pressure_received'])
+        == (published, published),
+        'steps_expected': expected_steps, 'steps_solved': got['steps_solved'],
+        'every_step_solved': got['steps_solved'] == expected_steps,
+        'steps_dropped': got['steps_dropped'], 'cycles_skipped': got['cycles_skipped'],
+        'resyncs': got['resyncs'], 'gaps_resumed': got['gaps_resumed'],
+        'not_converged': got['not_converged'], 'solver_errors': got['solver_errors'],
+        'last_solver_time_s': float(values.get('last_solver_time_s', 'nan')),
+        'node_cpu_percent': round(100.0 * node_cpu / wall_s, 1),
+        'engine_cpu_percent': round(100.0 * engine_cpu / wall_s, 1),
+        'node_rss_mb': rss if len(rss) <= 8 else {
+            'first': rss[0], 'after_60_s': rss[min(6, len(rss) - 1)], 'max': max(rss),
+            'last': rss[-1], 'samples': len(rss)},
+        'load_average_1min_after': round(os.getloadavg()[0], 2),
+    }
+    return trial, now
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--cycles', type=int, default=10)
     parser.add_argument('--rate-factors', type=float, nargs='+', default=[0.5, 1.0, 2.0, 4.0])
-    parser.add_argument('--set', action='append', default=['grid.n_axial=12',
-                                                           'grid.n_circumferential=8'])
+    parser.add_argument('--rpm', type=float, default=1000.0)
+    parser.add_argument('--block-samples', type=int, default=0,
+                        help='publish CrankPressureBlock messages of this many samples')
+    parser.add_argument('--soak-s', type=float, default=0.0,
+                        help='one trial of this many seconds at rate factor 1')
+    parser.add_argument('--set', action='append', default=['elastic.enabled=false'],
+                        help='node parameter key=value (default: elastic.enabled=false)')
     args = parser.parse_args(argv)
+    if args.soak_s < 0 or args.rpm <= 0 or args.cycles < 1 or args.block_samples < 0:
+        parser.error('--soak-s >= 0, --rpm > 0, --cycles >= 1, --block-samples >= 0')
     domain_id, lock = lock_free_domain_id()
     os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     context = rclpy.Context()
@@ -102,36 +204,20 @@ def main(argv=None):
         'input_queue_size:=20000', 'max_angle_jump_deg:=90.0']
     node = subprocess.Popen(ros_cmd('skirt_ros.skirt_node', node_params),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    node_stat = ProcStat(node.pid)
+    load_before = os.getloadavg()
     trials = []
+    if args.soak_s:
+        plan = [(1.0, max(1, math.ceil(args.soak_s * args.rpm / 120.0)))]
+    else:
+        plan = [(factor, args.cycles) for factor in args.rate_factors]
     try:
-        before = probe.settled(30.0)
-        base = received(before) if before else (0, 0)
-        for factor in args.rate_factors:
-            engine = subprocess.run(
-                ros_cmd('skirt_ros.virtual_engine', [
-                    f'cycles:={args.cycles}', f'rate_factor:={factor}',
-                    'resolution_deg:=1.0', 'engine.speed_rpm:=1000.0',
-                    'wait_for_subscribers:=1']),
-                capture_output=True, text=True, timeout=600)
-            text = engine.stdout + engine.stderr
-            match = re.search(r'published (\d+) samples in ([\d.]+) s', text)
-            if engine.returncode != 0 or match is None:
-                raise RuntimeError(f'virtual_engine failed: {text[-500:]}')
-            published, wall_s = int(match.group(1)), float(match.group(2))
-            values = probe.settled()
-            now = received(values)
-            got = (now[0] - base[0], now[1] - base[1])
-            base = now
-            trials.append({
-                'rate_factor': factor, 'target_rate_hz_per_topic': DESIGN_RATE_HZ * factor,
-                'achieved_rate_hz_per_topic': published / wall_s, 'published': published,
-                'crank_angle_received': got[0], 'cylinder_pressure_received': got[1],
-                'loss_free': got == (published, published),
-                'steps_solved_total': int(values['steps_solved']),
-                'steps_dropped_total': int(values['steps_dropped']),
-                'last_solver_time_s': float(values['last_solver_time_s']),
-            })
-            print(json.dumps(trials[-1]), file=sys.stderr, flush=True)
+        before = probe.settled(60.0)
+        base = counters(before)
+        for factor, cycles in plan:
+            trial, base = run_trial(args, factor, probe, node_stat, base, cycles)
+            trials.append(trial)
+            print(json.dumps(trial), file=sys.stderr, flush=True)
     finally:
         node.send_signal(signal.SIGINT)
         node.wait(20)
@@ -139,17 +225,21 @@ def main(argv=None):
         context.try_shutdown()
         lock.close()
     free = [t['achieved_rate_hz_per_topic'] for t in trials if t['loss_free']]
+    design_hz = args.rpm * 6.0 / RESOLUTION_DEG
     report = {
         'command': shlex.join([sys.executable] + sys.argv),
-        'machine': f'{platform.machine()} {os.cpu_count()} cores, '
-                   f'load {os.getloadavg()[0]:.1f}',
-        'worker': 'thread',
-        'design_rate_hz_per_topic': DESIGN_RATE_HZ,
+        'machine': f'{platform.machine()} {os.cpu_count()} cores',
+        'load_average_before': [round(x, 2) for x in load_before],
+        'load_average_after': [round(x, 2) for x in os.getloadavg()],
+        'node_parameters': node_params,
+        'input': (f'CrankPressureBlock of {args.block_samples} samples' if args.block_samples
+                  else 'per-sample topics'),
+        'design_rate_hz_per_topic': design_hz,
         'highest_loss_free_rate_hz_per_topic': max(free) if free else 0.0,
         # The virtual engine paces itself to within 1 % (start-up and the closing sample
-        # count in the elapsed time): a trial at >= 99 % of 6 kHz with no loss counts.
+        # count in the elapsed time): a trial at >= 99 % of the design rate counts.
         'design_load_loss_free': any(
-            t['loss_free'] and t['achieved_rate_hz_per_topic'] >= 0.99 * DESIGN_RATE_HZ
+            t['loss_free'] and t['achieved_rate_hz_per_topic'] >= 0.99 * design_hz
             for t in trials),
         'trials': trials,
     }

@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SkirtState.msg"
   "msg/FilmField.msg"
   "msg/CycleSummary.msg"
+  "msg/CrankPressureBlock.msg"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

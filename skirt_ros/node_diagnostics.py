@@ -65,7 +65,7 @@ def solver_status(stats):
     values = {k: stats[k] for k in (
         'steps_solved', 'steps_queued', 'steps_waiting_for_pressure', 'steps_dropped',
         'cycles_skipped', 'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s',
-        'not_converged', 'solver_errors')}
+        'not_converged', 'solver_errors', 'gaps_resumed', 'steps_pressure_stale')}
     if stats['solver_errors_in_period']:
         return _status('solver', ERROR, f'solver raised: {stats["last_error"]}', values)
     if stats['steps_dropped_in_period']:

@@ -32,6 +32,11 @@ SOLVER_NODE_PARAMETERS = (
     Parameter('max_speed_rpm', 20000.0, float, 0.0, 1e5, unit='rpm',
               description='highest plausible engine speed; above it the last good speed is '
                           'used'),
+    Parameter('max_pressure_pa', 3.0e7, float, 0.0, 1e9, unit='Pa',
+              description='highest plausible absolute cylinder pressure; a sample above it '
+                          'is rejected (pressure_too_high). Peak firing pressures reach '
+                          'about 2.5e7 Pa in heavy-duty diesels; common cylinder-pressure '
+                          'transducers measure up to 2.5e7-3e7 Pa'),
     Parameter('input_queue_size', 2000, int, 1, 1000000, low_inclusive=True,
               description='history depth of the crank-angle and pressure subscriptions'),
     Parameter('step_queue_size', 144, int, 1, 1000000, low_inclusive=True,

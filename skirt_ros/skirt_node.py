@@ -1,8 +1,9 @@
 """
 Node skirt_solver: the piston-skirt solver stepped live by crank angle and pressure.
 
-Subscribes /engine/crank_angle (skirt_msgs/CrankAngle) and /engine/cylinder_pressure
-(sensor_msgs/FluidPressure) best effort; publishes /skirt/state every step,
+Subscribes /engine/crank_angle (skirt_msgs/CrankAngle), /engine/cylinder_pressure
+(sensor_msgs/FluidPressure) and /engine/crank_pressure_block (skirt_msgs/CrankPressureBlock,
+the same samples in blocks) best effort; publishes /skirt/state every step,
 /skirt/film every film_every_n_steps steps and /skirt/cycle every cycle (reliable,
 depth 10), and /diagnostics. Callbacks only validate and queue (stepping.py holds
 the bad-input policy); the solver runs in a worker thread (solver_worker.py).
@@ -19,7 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField, SkirtState
 
 from skirt_ros import node_diagnostics
 from skirt_ros.core.compile_kernels import load_kernels
@@ -27,6 +28,7 @@ from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
+from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
 from skirt_ros.io.config_file import load_oils
 from skirt_ros.node_params import command_line_overrides, declare, SOLVER_NODE_PARAMETERS
 from skirt_ros.solver_worker import SolverWorker
@@ -34,6 +36,7 @@ from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConf
 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
+BLOCK_TOPIC = '/engine/crank_pressure_block'
 STATE_TOPIC = '/skirt/state'
 FILM_TOPIC = '/skirt/film'
 CYCLE_TOPIC = '/skirt/cycle'
@@ -62,13 +65,14 @@ class SkirtSolverNode(Node):
             stepper_cfg = StepperConfig(
                 step_deg=self.config.solver.step_deg, max_angle_jump_deg=s['max_angle_jump_deg'],
                 min_speed_rpm=s['min_speed_rpm'], max_speed_rpm=s['max_speed_rpm'],
-                pressure_timeout_s=s['pressure_timeout_s'])
+                pressure_timeout_s=s['pressure_timeout_s'], max_pressure_pa=s['max_pressure_pa'])
         except ValueError as err:
             raise ConfigError(str(err)) from None
         self.stepper = CrankStepper(stepper_cfg)
         self.film_every_n_steps = s['film_every_n_steps']
         self.steps_published = 0
         self.mcap = self._open_mcap(s['mcap_path'])
+        self.log_inputs = self.mcap is not None and s['mcap_log_inputs']
         self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
         self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
         self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
@@ -86,7 +90,10 @@ class SkirtSolverNode(Node):
             CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True)
         self.pressure_sub = self.create_subscription(
             FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True)
+        self.block_sub = self.create_subscription(
+            CrankPressureBlock, BLOCK_TOPIC, self._on_block, input_qos, raw=True)
         self._rejected_seen = {}
+        self._rejected_total_seen = 0
         self._last_warn = {}
         self._diag = {'t': time.monotonic(), 'received': {}, 'rejected': {},
                       'dropped': 0, 'errors': 0, 'not_converged': 0}
@@ -107,6 +114,9 @@ class SkirtSolverNode(Node):
         from skirt_ros.io.offline import register_topics
         logger = McapLogger(path)
         register_topics(logger, with_inputs=self.settings['mcap_log_inputs'])
+        if self.settings['mcap_log_inputs']:
+            from rclpy.qos import qos_profile_sensor_data
+            logger.register(BLOCK_TOPIC, CrankPressureBlock, qos_profile_sensor_data)
         self.get_logger().info(f'logging to {path}')
         return logger
 
@@ -146,26 +156,53 @@ class SkirtSolverNode(Node):
     def _on_pressure(self, data):
         self._drain(self.pressure_sub, data, self._pressure_sample)
 
+    def _on_block(self, data):
+        self._drain(self.block_sub, data, self._block)
+
     def _crank_sample(self, data):
-        msg = deserialize_message(data, CrankAngle)
-        stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(CRANK_TOPIC, data, stamp_ns)
-        self._queue(self.stepper.add_crank(stamp_ns, msg.angle_deg, msg.speed_rpm))
+        # The stamp and two numbers straight from the CDR bytes (io/cdr.py): about 1 us,
+        # where deserialize_message took 15 us per message.
+        try:
+            stamp_ns, angle_deg, speed_rpm = read_crank_angle(data)
+        except Exception:  # noqa: B902 rclpy's deserializer raises several types
+            return self._queue_rejected('malformed')
+        if self.log_inputs:
+            self.mcap.write(CRANK_TOPIC, data, time.time_ns(), stamp_ns)
+        ready = self.stepper.add_crank(stamp_ns, angle_deg, speed_rpm)
+        if ready or self.stepper.rejected_total != self._rejected_total_seen:
+            self._queue(ready)
 
     def _pressure_sample(self, data):
-        msg = deserialize_message(data, FluidPressure)
-        stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(PRESSURE_TOPIC, data, stamp_ns)
-        self._queue(self.stepper.add_pressure(stamp_ns, msg.fluid_pressure))
+        try:
+            stamp_ns, pressure_pa = read_fluid_pressure(data)
+        except Exception:  # noqa: B902 rclpy's deserializer raises several types
+            return self._queue_rejected('malformed')
+        if self.log_inputs:
+            self.mcap.write(PRESSURE_TOPIC, data, time.time_ns(), stamp_ns)
+        ready = self.stepper.add_pressure(stamp_ns, pressure_pa)
+        if ready or self.stepper.rejected_total != self._rejected_total_seen:
+            self._queue(ready)
 
-    def _log_input(self, topic, data, stamp_ns):
-        if self.mcap is not None and self.settings['mcap_log_inputs']:
-            self.mcap.write(topic, data, time.time_ns(), stamp_ns)
+    def _block(self, data):
+        try:
+            msg = deserialize_message(data, CrankPressureBlock)
+        except Exception:  # noqa: B902 rclpy's deserializer raises several types
+            return self._queue_rejected('malformed')
+        if self.log_inputs:
+            self.mcap.write(BLOCK_TOPIC, data, time.time_ns(),
+                            messages.time_to_ns(msg.header.stamp))
+        self._queue(self.stepper.add_block(msg.stamp_ns, msg.crank_angle_deg,
+                                           msg.cylinder_pressure_pa, msg.speed_rpm))
+
+    def _queue_rejected(self, reason):
+        self.stepper.reject(reason)
+        self._queue([])
 
     def _queue(self, ready):
         for request in ready:
             self.queue.put(request)
-        if self.stepper.rejected != self._rejected_seen:
+        if self.stepper.rejected_total != self._rejected_total_seen:
+            self._rejected_total_seen = self.stepper.rejected_total
             self._warn_rejections()
 
     def _warn_rejections(self):
@@ -284,6 +321,7 @@ class SkirtSolverNode(Node):
             'cycles_skipped': self.queue.cycles_skipped,
             'resyncs': st.resyncs, 'lag_s': lag_s, 'last_solver_time_s': w.last_solver_time_s,
             'not_converged': w.not_converged, 'solver_errors': w.errors,
+            'gaps_resumed': w.gaps_resumed, 'steps_pressure_stale': w.steps_pressure_stale,
             'last_error': w.last_error,
             'steps_dropped_in_period': self.queue.steps_dropped - prev['dropped'],
             'solver_errors_in_period': w.errors - prev['errors'],

@@ -4,8 +4,15 @@ The solver worker: runs Simulation.step on queued steps in its own thread.
 The executor thread only validates inputs and queues StepRequests; this thread
 steps the solver and hands each result to the sinks (publishers, MCAP, Rerun).
 Run-time settings (oil, boundary friction) are applied between two steps.
+
+The solver never integrates across a gap in the input: a step that follows a
+gap (StepRequest.after_gap), or that does not advance the solver by exactly one
+step_deg, starts the solver afresh from the piston's state
+(`Simulation.resume_after_gap`). The queue's cycle skipping keeps one step_deg
+by construction (the motion is periodic), so it does not count as a gap.
 """
 
+import math
 import threading
 import time
 
@@ -26,6 +33,8 @@ class SolverWorker:
         self.last_solver_time_s = 0.0
         self.last_stamp_ns = 0
         self.cycle_summaries = 0
+        self.gaps_resumed = 0
+        self.steps_pressure_stale = 0
         self.periodic_residuals = []
         self._settings = []
         self._lock = threading.Lock()
@@ -60,24 +69,44 @@ class SolverWorker:
             request = self.queue.get(timeout_s=0.1)
             if request is None or self._stop.is_set():
                 continue
-            self._apply_settings()
-            t0 = time.perf_counter()
-            try:
-                result = self.simulation.step(request.crank_angle_deg,
-                                              request.cylinder_pressure_pa, request.speed_rpm)
-                summary = self.simulation.pop_cycle_summary()
-            except Exception as err:  # noqa: B902 a solver bug must not end the worker
-                self.errors += 1
-                self.last_error = (f'step at {request.crank_angle_deg:g} deg: '
-                                   f'{type(err).__name__}: {err}')
-                self.on_error(self.last_error)
-                continue
-            self.last_solver_time_s = time.perf_counter() - t0
-            self.steps_solved += 1
-            self.not_converged += not result.converged
-            self.last_stamp_ns = request.stamp_ns
-            if summary is not None:
-                self.cycle_summaries += 1
-                self.periodic_residuals = (self.periodic_residuals + [
-                    summary.periodic_residual])[-10:]
-            self.on_result(request, result, summary)
+            self.solve(request)
+
+    def follows_a_gap(self, request):
+        """Tell whether request must not be integrated from the solver's last step."""
+        sim = self.simulation
+        if sim.crank_angle_deg is None:
+            return False
+        if request.after_gap:
+            return True
+        advance_deg = (request.crank_angle_deg - sim.crank_angle_deg) % 720.0
+        return not math.isclose(advance_deg, sim.config.solver.step_deg, abs_tol=1e-9)
+
+    def solve(self, request):
+        """Step the solver for one request and hand the result on (the worker's loop body)."""
+        self._apply_settings()
+        t0 = time.perf_counter()
+        try:
+            if self.follows_a_gap(request):
+                self.simulation.resume_after_gap()
+                self.gaps_resumed += 1
+            result = self.simulation.step(request.crank_angle_deg,
+                                          request.cylinder_pressure_pa, request.speed_rpm)
+            summary = self.simulation.pop_cycle_summary()
+        except Exception as err:  # noqa: B902 a solver bug must not end the worker
+            self.errors += 1
+            self.last_error = (f'step at {request.crank_angle_deg:g} deg: '
+                               f'{type(err).__name__}: {err}')
+            self.on_error(self.last_error)
+            return
+        if request.pressure_source == 'last_good':
+            result.pressure_stale = True   # the StepResult the simulation keeps says so too
+            self.steps_pressure_stale += 1
+        self.last_solver_time_s = time.perf_counter() - t0
+        self.steps_solved += 1
+        self.not_converged += not result.converged
+        self.last_stamp_ns = request.stamp_ns
+        if summary is not None:
+            self.cycle_summaries += 1
+            self.periodic_residuals = (self.periodic_residuals + [
+                summary.periodic_residual])[-10:]
+        self.on_result(request, result, summary)

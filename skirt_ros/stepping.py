@@ -68,6 +68,7 @@ POLICY = {
     'pressure_timeout': 'no cylinder pressure within the timeout: step uses the last good '
                         'pressure',
     'block_lengths': 'crank-pressure block with arrays of different lengths: block dropped',
+    'malformed': 'message that cannot be deserialized: dropped',
 }
 REJECT_REASONS = tuple(POLICY)
 _ANGLE_EPS_DEG = 1e-9
@@ -224,6 +225,10 @@ class CrankStepper:
             ready += add_pressure(stamp_ns, pressure_pa)
             ready += add_crank(stamp_ns, angle_deg, speed_rpm)
         return ready
+
+    def reject(self, reason):
+        """Count an input dropped before it reached the stepper (e.g. 'malformed')."""
+        self._reject(reason)
 
     def _reject(self, reason):
         self.rejected[reason] += 1

@@ -7,8 +7,14 @@ receiver derives the configured speed from them whatever the rate factor.
 Pressure comes from the core single-zone model, or from a CSV trace
 (`pressure_trace_path`); `cycle_variation` scales the heat release of each cycle by
 1 + cycle_variation * N(0, 1) (seeded). With `cycles` > 0 it publishes that many
-cycles plus the closing sample and exits.
+cycles plus the closing sample and exits. With `block_samples` > 0 it publishes
+the same samples as skirt_msgs/CrankPressureBlock messages of that many samples
+on /engine/crank_pressure_block instead of the two per-sample topics.
+The per-sample messages are written straight as CDR bytes (io/cdr.py): building
+and converting two messages per sample cost about 14 us each.
 """
+
+import array
 
 from dataclasses import replace
 import math
@@ -21,15 +27,17 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
+from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
 from skirt_ros.io.messages import time_from_ns
 from skirt_ros.node_params import command_line_overrides, declare, table_for
 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
+BLOCK_TOPIC = '/engine/crank_pressure_block'
 
 ENGINE_NODE_PARAMETERS = (
     Parameter('resolution_deg', 1.0, float, 0.0, 90.0, unit='deg',
@@ -52,6 +60,10 @@ ENGINE_NODE_PARAMETERS = (
               description='publish reliable instead of best effort'),
     Parameter('publish_period_s', 0.001, float, 0.0, 1.0, unit='s',
               description='pacing timer period; each tick publishes the samples due'),
+    Parameter('block_samples', 0, int, 0, 100000, low_inclusive=True,
+              description='publish CrankPressureBlock messages of this many samples on '
+                          '/engine/crank_pressure_block instead of the per-sample topics '
+                          '(0 = per-sample topics)'),
 )
 
 
@@ -141,8 +153,16 @@ class VirtualEngine(Node):
         reliability = (ReliabilityPolicy.RELIABLE if values['reliable']
                        else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
-        self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
-        self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+        self.block_samples = values['block_samples']
+        if self.block_samples:
+            self.block_pub = self.create_publisher(CrankPressureBlock, BLOCK_TOPIC, qos)
+            self._publishers = (self.block_pub,)
+        else:
+            self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
+            self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+            self._publishers = (self.crank_pub, self.pressure_pub)
+        self._crank_cdr = crank_angle_writer('crankshaft')
+        self._pressure_cdr = fluid_pressure_writer('cylinder')
         self.rate_factor = values['rate_factor']
         self.published = 0
         self.done = False
@@ -153,8 +173,7 @@ class VirtualEngine(Node):
 
     def _ready(self):
         want = self.values['wait_for_subscribers']
-        return (self.crank_pub.get_subscription_count() >= want
-                and self.pressure_pub.get_subscription_count() >= want)
+        return all(pub.get_subscription_count() >= want for pub in self._publishers)
 
     def _tick(self):
         """Publish every sample due by now."""
@@ -172,24 +191,39 @@ class VirtualEngine(Node):
         due = math.floor(engine_s / self.schedule.sample_period_s) + 1
         if self.schedule.n_samples is not None:
             due = min(due, self.schedule.n_samples)
-        while self.published < due:
-            self._publish(self.published)
-            self.published += 1
+        if self.block_samples:
+            self._publish_blocks(due)
+        else:
+            while self.published < due:
+                self._publish(self.published)
+                self.published += 1
         if self.schedule.n_samples is not None and self.published >= self.schedule.n_samples:
             self.done = True
             self.wall_s = time.monotonic() - self._t0_wall
 
     def _publish(self, k):
         offset_ns, angle, cycle, pressure = self.schedule.sample(k)
-        stamp = time_from_ns(self._t0_ns + offset_ns)
-        crank = CrankAngle(angle_deg=angle, speed_rpm=self.schedule.speed_rpm, cycle=cycle)
-        crank.header.stamp = stamp
-        crank.header.frame_id = 'crankshaft'
-        fluid = FluidPressure(fluid_pressure=pressure, variance=0.0)
-        fluid.header.stamp = stamp
-        fluid.header.frame_id = 'cylinder'
-        self.pressure_pub.publish(fluid)
-        self.crank_pub.publish(crank)
+        stamp_ns = self._t0_ns + offset_ns
+        self.pressure_pub.publish(self._pressure_cdr.pack(stamp_ns, pressure, 0.0))
+        self.crank_pub.publish(self._crank_cdr.pack(stamp_ns, angle, self.schedule.speed_rpm,
+                                                    cycle))
+
+    def _publish_blocks(self, due):
+        """Publish the complete blocks due (and the last, shorter one at the end)."""
+        size = self.block_samples
+        last = self.schedule.n_samples is not None and due == self.schedule.n_samples
+        while due - self.published >= size or (last and self.published < due):
+            n = min(size, due - self.published)
+            offsets, angles, _, pressures = zip(*(
+                self.schedule.sample(k) for k in range(self.published, self.published + n)))
+            stamps = array.array('q', [self._t0_ns + offset for offset in offsets])
+            msg = CrankPressureBlock(speed_rpm=self.schedule.speed_rpm, stamp_ns=stamps,
+                                     crank_angle_deg=array.array('d', angles),
+                                     cylinder_pressure_pa=array.array('d', pressures))
+            msg.header.stamp = time_from_ns(stamps[-1])
+            msg.header.frame_id = 'crankshaft'
+            self.block_pub.publish(msg)
+            self.published += n
 
 
 def main(args=None):

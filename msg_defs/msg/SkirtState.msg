@@ -36,3 +36,5 @@ float64 cavitated_area_fraction
 uint32 solver_iterations
 float64 solver_time_s
 bool converged
+# The step used the last good cylinder pressure: none arrived within pressure_timeout_s.
+bool pressure_stale

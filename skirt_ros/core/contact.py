@@ -30,7 +30,7 @@ GENERAL_KIND = 1
 _NO_TABLE = np.zeros(2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _zhu_cheng(h_m, wave_height_m):
     """P_c and dP_c/dh of the Zhu-Cheng fit, node by node (the stepper calls it per trial)."""
     p = np.zeros(h_m.shape)
@@ -77,7 +77,7 @@ def _ddelta_dx(x_m, wave_height_m):
     return _A - _B - _B * np.log(x_m / (4.0 * wave_height_m))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _solve_x(d, wave_height_m, ln_x, ln_delta):
     """
     Return x [m] with delta(x) = d on the monotone branch (0 for d <= 0).
@@ -102,7 +102,7 @@ def _solve_x(d, wave_height_m, ln_x, ln_delta):
     return xi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _general(h_m, wave_height_m, stiffness_pa_m, ln_x, ln_delta, delta_cap, x_cap,
              slope_cap):
     """P_c and dP_c/dh of the general correlation, node by node; linear past delta_cap."""
@@ -123,7 +123,7 @@ def _general(h_m, wave_height_m, stiffness_pa_m, ln_x, ln_delta, delta_cap, x_ca
     return p, dp_dh
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def contact_pressure(h_m, kind, params, ln_x, ln_delta):
     """
     P_c and dP_c/dh of either model from its kernel_args(), for compiled callers.

@@ -38,7 +38,7 @@ LandWork = namedtuple('LandWork', [
     'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'b', 'zg', 'p', 'theta', 'dp'])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def land_work(n_s, n_c, n_x):
     """Scratch for land solves on n_s x n_c nodes per land with n_x unknown films."""
     n = (n_s - 2) * n_c
@@ -59,7 +59,7 @@ _W4, _W5, _W6, _W7 = (0,) * 4, (0,) * 5, (0,) * 6, (0,) * 7
 _W9, _W11, _W15, _W19 = (0,) * 9, (0,) * 11, (0,) * 15, (0,) * 19
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _factor(ab, bw):
     """_band_factor with the bandwidth as a compile-time constant where one is compiled."""
     if bw == 7:
@@ -81,7 +81,7 @@ def _factor(ab, bw):
     return _band_factor(ab, np.zeros(bw))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _solve(ab, bw, b):
     """_band_solve with the bandwidth as a compile-time constant where one is compiled."""
     if bw == 7:
@@ -104,7 +104,7 @@ def _solve(ab, bw, b):
         _band_solve(ab, np.zeros(bw), b)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, nogil=True)
 def _band_factor(ab, width):
     """
     LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw].
@@ -146,7 +146,7 @@ def _band_factor(ab, width):
     return True
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, nogil=True)
 def _band_solve(ab, width, b):
     """
     Solve L U x = b in place with the factors of _band_factor.
@@ -182,7 +182,7 @@ def _band_solve(ab, width, b):
                 b[ui - uint64(d)] -= flat[diag - uint64(d) * step] * x_i
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fields(z, active, cav, p_scale, p_out, theta_out):
     """Gauge pressure and fill of a land from the set's unknowns z."""
     n_s, n_c = active.shape
@@ -192,7 +192,7 @@ def _fields(z, active, cav, p_scale, p_out, theta_out):
             theta_out[i, j] = z[i, j] if cav[i, j] else 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _update_set(free, cav, p, theta, seen, n_seen):
     """
     Switch the nodes that violate p >= 0 or theta <= 1 (block pivot); return the count.
@@ -255,7 +255,7 @@ def _update_set(free, cav, p, theta, seen, n_seen):
     return count, seen
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _solve_land(mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z, guess_scale,
                 guess_cav, dx, z_out, solved_cav, work):
     """
@@ -385,7 +385,7 @@ def _solve_land(mu, u, s, a0, ds, dc, dir_lo, dir_hi, cav, guess, guess_z, guess
     return OK, p_scale, n_factor
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _scatter(x, z, j0, j1):
     """Spread the free-node unknowns x onto the land's node array z (0 at imposed nodes)."""
     n_s = z.shape[0]
@@ -396,7 +396,7 @@ def _scatter(x, z, j0, j1):
             z[i, j] = x[(i - 1) * nf_c + j - j0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, active, cav, w_s, w_c,
               j0, j1):
     """
@@ -457,7 +457,7 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, s, u, p_scale, active, 
             rhs[m] = b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _solve_lands(h, g, r_hist, mu, u, s, a0, ds, dc, dirichlet_c, cav, use_guess, guess_z,
                  guess_scale, guess_cav, dx, work):
     """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h."""

@@ -51,7 +51,7 @@ SOLVED = 0
 HELD = 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def friction(p, theta, h, p_c, mu, u_liner, contact_shear, tan_conrod, skirt):
     """(F_f, F_f tan(phi), M_f, film part, contact part) of the shear on the skirt [N, N m]."""
     f_h, f_c, m_f = shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear, skirt.wf_force,
@@ -60,7 +60,7 @@ def friction(p, theta, h, p_c, mu, u_liner, contact_shear, tan_conrod, skirt):
     return np.array([f_f, f_f * tan_conrod, m_f, f_h, f_c])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _loads(p, p_c, case, skirt):
     """Lateral force, moment and modal forces of the normal pressure p + p_c."""
     force, moment = pressure_loads(p, p_c, skirt.w_force, skirt.w_moment)
@@ -71,14 +71,14 @@ def _loads(p, p_c, case, skirt):
     return force, moment, modal
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _modal_weights(case, skirt):
     """Mode shapes times node areas (n_modes, nodes): V^T F = weights @ pressure."""
     n_modes = case.modes.shape[0]
     return (case.modes * skirt.node_area_m2).reshape(n_modes, -1)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _residual(x, force, moment, modal, fric, case):
     """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
     res = case.mass_term @ x - case.inertia
@@ -89,13 +89,13 @@ def _residual(x, force, moment, modal, fric, case):
     return res
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _contact(h, skirt):
     return contact_pressure(h, skirt.contact_kind, skirt.contact_params, skirt.contact_ln_x,
                             skirt.contact_ln_delta)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     g = case.g
@@ -127,7 +127,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
                  scales, solved)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _newton_step(jac, rhs):
     """
     Solve for the Newton step: partial-pivot elimination, least squares if singular.
@@ -162,14 +162,14 @@ def _newton_step(jac, rhs):
     return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _limited(delta, state, case):
     """Scale a step so no film node closes by more than half its gap (trust region)."""
     ratio = film_change_ratio(delta, case.g, state.h)
     return delta if ratio <= 0.5 else delta * (0.5 / ratio)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _norm(residual, skirt):
     """Size of a residual in N: force, moment over the skirt length, modal forces."""
     scaled = residual.copy()
@@ -177,7 +177,7 @@ def _norm(residual, skirt):
     return np.sqrt(np.sum(scaled * scaled))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _settled(delta, case, settings):
     """Tell whether a Newton step moves e (and the deformation) by less than the tolerance."""
     tol = settings.eccentricity_tolerance_m
@@ -186,7 +186,7 @@ def _settled(delta, case, settings):
     return delta.shape[0] == 2 or np.max(np.abs(delta[2:])) <= tol
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _predicted(state, x, case, skirt, settings):
     """Fields at x by superposition from state; ok = False if a node would switch."""
     h = film_m(case.h_base_m, x, case.g)
@@ -238,7 +238,7 @@ def _predicted(state, x, case, skirt, settings):
                  state.z, state.scales, state.solved)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _converged(x, state, case, skirt, settings, sets, counters, work):
     """Damped Newton with exact land solves until the unknowns settle."""
     it = 0
@@ -269,7 +269,7 @@ def _converged(x, state, case, skirt, settings, sets, counters, work):
     return x, state, it, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _field_guess(x, p_guess, theta_guess, sets, template):
     """Return a state whose superposition data reproduce given fields (a set guess)."""
     n_lands, n_s, n_c = sets.shape
@@ -284,7 +284,7 @@ def _field_guess(x, p_guess, theta_guess, sets, template):
                  template.jacobian, z, np.ones(n_lands), sets.copy())
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess, theta_guess,
                   use_field_guess, work):
     """

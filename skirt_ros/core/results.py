@@ -40,6 +40,8 @@ class StepResult:
     solver_iterations: int = 0
     solver_time_s: float = 0.0
     converged: bool = True
+    # The step used the last good cylinder pressure: none arrived within the timeout.
+    pressure_stale: bool = False
     # FilmField: grid coordinates and (n_axial, n_circumferential) fields.
     axial_position_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     theta_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))

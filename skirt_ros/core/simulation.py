@@ -145,6 +145,26 @@ class Simulation:
         self._summary = None
         self.last = None
 
+    def resume_after_gap(self):
+        """
+        Restart the time integration after a gap in the input, keeping the piston's state.
+
+        The live node calls it when its input had a gap (lost samples, a stalled or
+        restarted producer): integrating across the gap as one step ran away. The
+        cycle in progress closes as a partial cycle; the eccentricities, their rates
+        and the cavitated sets stay; the BDF2 history, the fields that predict the
+        next cavitated sets, the error estimate's points and the last angle and
+        pressure go, so the next step starts like a first step (backward Euler from
+        a full film) at its own crank angle.
+        """
+        self.close_cycle()
+        self._history = None
+        self._fields = []
+        self._points = []
+        self.crank_angle_deg = None
+        self._pressure_pa = None
+        self.last = None
+
     # ------------------------------------------------------------------------ stepping
     def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):
         """Advance to crank_angle_deg; return the StepResult there."""

@@ -9,7 +9,7 @@ from numba import njit
 import numpy as np
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def film_m(h_base, x, g):
     """Film h = h_base + sum_j x_j g_j [m]."""
     h = h_base.copy()
@@ -18,7 +18,7 @@ def film_m(h_base, x, g):
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def film_change_ratio(delta, g, h):
     """Largest |sum_j delta_j g_j| / h over the nodes: the relative film change of a step."""
     n_s, n_c = h.shape
@@ -32,7 +32,7 @@ def film_change_ratio(delta, g, h):
     return ratio
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pressure_loads(p, p_c, w_force, w_moment):
     """Lateral force [N] and moment [N m] of the normal pressure p + p_c on the skirt."""
     force, moment = 0.0, 0.0
@@ -45,7 +45,7 @@ def pressure_loads(p, p_c, w_force, w_moment):
     return force, moment
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def load_derivatives(dp, dpc_dh, g, w_force, w_moment):
     """d(force, moment)/d x_j of the pressure loads: film part dp_j plus contact dP_c/dh g_j."""
     n_x = g.shape[0]
@@ -60,7 +60,7 @@ def load_derivatives(dp, dpc_dh, g, w_force, w_moment):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear_per_pa, wf_force, wf_moment, dy):
     """
     Film and contact friction force and their moment from the shear on the skirt.
@@ -88,7 +88,7 @@ def shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear_per_pa, wf_force, wf
     return f_h, f_c, m_f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def field_summary(h, p, p_c, theta, node_area_m2):
     """
     One pass over a step's fields for its scalar results.

@@ -30,7 +30,7 @@ Loads = namedtuple('Loads', [
     'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'ext_force_n', 'ext_moment_nm'])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance(motion, loads, dt, mass, h_rigid_m, dh_de, modes, compliance, skirt, settings,
             sets, counters):
     """

@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField, SkirtState
 
 from skirt_ros.core.config import resolve_oil, validated_values
 from skirt_ros.core.pressure_model import CylinderPressureModel
@@ -84,10 +84,13 @@ class Probe:
         sub(CrankAngle, '/engine/crank_angle', self.crank.append, IN_QOS)
         # subscribed to both inputs, so the engine's wait_for_subscribers:=2 waits for the probe
         sub(FluidPressure, '/engine/cylinder_pressure', lambda msg: None, IN_QOS)
+        sub(CrankPressureBlock, '/engine/crank_pressure_block', lambda msg: None, IN_QOS)
         sub(DiagnosticArray, '/diagnostics', self.diags.append, 10)
         self.crank_pub = self.node.create_publisher(CrankAngle, '/engine/crank_angle', OUT_QOS)
         self.pressure_pub = self.node.create_publisher(
             FluidPressure, '/engine/cylinder_pressure', OUT_QOS)
+        self.block_pub = self.node.create_publisher(
+            CrankPressureBlock, '/engine/crank_pressure_block', OUT_QOS)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         threading.Thread(target=self.executor.spin, daemon=True).start()
@@ -109,7 +112,8 @@ class Probe:
     def wait_for_node_inputs(self, proc, timeout_s=20.0):
         # the probe's own subscriptions count too: wait for the node's
         assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 2
-                         and self.pressure_pub.get_subscription_count() >= 2, timeout_s, proc)
+                         and self.pressure_pub.get_subscription_count() >= 2
+                         and self.block_pub.get_subscription_count() >= 2, timeout_s, proc)
         time.sleep(0.5)
 
     def diagnostics(self):
@@ -444,6 +448,105 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
         assert text.count(f'({reason}:') == 1, reason          # throttled: one warning each
     logged = list(mcap_read.read_messages(mcap_path, ['/skirt/state']))
     assert len(logged) == len(states)
+
+
+# -- gaps, restarts, stale and implausible input (issue 16) --------------------------------
+
+def stamp_of(deg):
+    return 10**9 + round(deg * NS_PER_DEG)
+
+
+def gap_script():
+    """
+    Yield (stamp_ns, crank angle or None, pressure or None) of the issue's faults.
+
+    Pressure follows pressure_of(deg) unless noted; angles are deg % 720.
+    """
+    for d in range(0, 201):
+        p = {100: 1e9, 101: 1e8}.get(d, pressure_of(d))    # pressure_too_high
+        yield stamp_of(d), d, p
+    for d in range(201, 211):                               # 1 s backwards, 10 samples
+        yield stamp_of(d) - 10**9, d, pressure_of(d)
+    for d in range(211, 401):
+        yield stamp_of(d), d, pressure_of(d)
+    for d in range(701, 901):                               # 300 deg (50 ms) without samples
+        yield stamp_of(d), d, pressure_of(d)
+    for d in range(901, 1101):                              # pressure stops: stale
+        yield stamp_of(d), d, None
+    for d in range(1101, 1301):
+        yield stamp_of(d), d, pressure_of(d)
+    restart = stamp_of(1300) + 5 * 10**9                    # a new engine 5 s later, 49 deg on
+    for d in range(1349, 1501):
+        yield restart + round((d - 1349) * NS_PER_DEG), d, pressure_of(1300)
+
+
+def test_gaps_restarts_stale_and_implausible_pressure(probe, tmp_path):
+    probe.states.clear()
+    probe.diags.clear()
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID,
+                 'pressure_timeout_s:=0.02', 'step_queue_size:=100000')
+    try:
+        probe.wait_for_node_inputs(node)
+        for n, (stamp, deg, p) in enumerate(gap_script()):
+            if p is not None:
+                probe.publish_pressure(stamp, p)
+            probe.publish_crank(stamp, float(deg % 720))
+            if n % 10 == 0:
+                time.sleep(0.005)
+        n_expected = 81 + 40 + 40 + 40 + 31
+        assert probe.wait(lambda: len(probe.states) >= n_expected, 90, node), \
+            len(probe.states)
+        n_diag = len(probe.diags)
+        assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
+        diag = probe.diagnostics()
+    finally:
+        assert stop(node) == 0
+    states = list(probe.states)
+    travelled = list(range(0, 401, 5)) + list(range(705, 1301, 5)) + list(range(1350, 1501, 5))
+    assert [s.crank_angle_deg for s in states] == [d % 720 for d in travelled]
+    # the steps' stamps: none in the past, none invented inside a gap (1 ns: interpolation)
+    stamps = np.array([time_to_ns(s.header.stamp) for s in states])
+    expected = [stamp_of(d) for d in travelled[:-31]] + [
+        stamp_of(1300) + 5 * 10**9 + round((d - 1349) * NS_PER_DEG) for d in travelled[-31:]]
+    assert np.abs(stamps - np.array(expected)).max() <= 1
+    solver = diag['skirt_solver: solver']
+    assert (solver['resyncs'], solver['gaps_resumed']) == ('2', '2')
+    rejected = {k[len('rejected.'):]: int(v)
+                for k, v in diag['skirt_solver: inputs'].items()
+                if k.startswith('rejected.') and v != '0'}
+    assert rejected == {'pressure_too_high': 2, 'stamp_out_of_order': 20, 'time_gap': 2,
+                        'pressure_timeout': 40}
+    clearance = sim_config(*GRID).piston.radial_clearance_m   # e passes c a little
+    for s, d in zip(states, travelled):
+        assert s.converged, d
+        assert max(abs(s.eccentricity_top_m), abs(s.eccentricity_bottom_m)) < 2 * clearance, d
+        assert s.pressure_stale == (900 < d <= 1100), d
+        if s.pressure_stale:
+            assert s.cylinder_pressure_pa == pressure_of(900)
+    # the gap closed cycle 0 as a partial cycle: the steps after it are cycle 1
+    assert states[80].cycle == 0 and states[81].cycle == 1
+
+
+def test_blocks_from_the_virtual_engine_give_the_per_sample_states(live, probe, tmp_path):
+    probe.states.clear()
+    probe.diags.clear()
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID)
+    try:
+        probe.wait_for_node_inputs(node)
+        run_engine('cycles:=1', 'rate_factor:=0.1', 'block_samples:=72')
+        assert probe.wait(lambda: len(probe.states) >= 145, 120, node), len(probe.states)
+        n_diag = len(probe.diags)
+        assert probe.wait(lambda: len(probe.diags) >= n_diag + 2, 10, node)
+        inputs = probe.diagnostics()['skirt_solver: inputs']
+    finally:
+        assert stop(node) == 0
+    assert (inputs['crank_angle_received'], inputs['cylinder_pressure_received']) == \
+        ('721', '721')
+    assert len(probe.states) == len(live['states']) == 145
+    for block, sample in zip(probe.states, live['states']):
+        got, want = state_msg_to_dict(block), state_msg_to_dict(sample)
+        got.pop('solver_time_s'), want.pop('solver_time_s')
+        assert got == want
 
 
 # -- a solver that falls behind ---------------------------------------------------------------

@@ -12,7 +12,7 @@ import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
 from skirt_ros.core.config import EngineConfig, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel
@@ -46,13 +46,16 @@ class Recorder:
     def __init__(self, context):
         import rclpy
         self.node = rclpy.create_node('engine_recorder', context=context)
-        self.crank, self.pressure = [], []
+        self.crank, self.pressure, self.blocks = [], [], []
         self.node.create_subscription(
             CrankAngle, '/engine/crank_angle',
             lambda m: self.crank.append((time.monotonic(), m)), INPUT_QOS)
         self.node.create_subscription(
             FluidPressure, '/engine/cylinder_pressure',
             lambda m: self.pressure.append((time.monotonic(), m)), INPUT_QOS)
+        self.node.create_subscription(
+            CrankPressureBlock, '/engine/crank_pressure_block',
+            lambda m: self.blocks.append((time.monotonic(), m)), INPUT_QOS)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -103,6 +106,28 @@ def test_one_cycle_at_1_deg_all_samples_right_and_paced(recorder):
     # shortens the span; unpaced, the cycle would take about 0.05 s.
     wall_span = recorder.crank[-1][0] - recorder.crank[0][0]
     assert wall_span >= 0.5 * 0.12 / rate_factor
+
+
+def test_blocks_carry_the_samples_of_the_per_sample_topics(recorder):
+    proc = run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1',
+                      'block_samples:=100')
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'published 721 samples' in proc.stdout + proc.stderr
+    time.sleep(0.3)
+    blocks = [m for _, m in recorder.blocks]
+    assert recorder.crank == [] and recorder.pressure == []  # blocks instead, not as well
+    assert [len(b.stamp_ns) for b in blocks] == [100] * 7 + [21]
+    assert all(len(b.crank_angle_deg) == len(b.cylinder_pressure_pa) == len(b.stamp_ns)
+               for b in blocks)
+    angles = np.concatenate([b.crank_angle_deg for b in blocks])
+    np.testing.assert_array_equal(angles, np.r_[np.arange(720.0), 0.0])
+    stamps = np.concatenate([b.stamp_ns for b in blocks])
+    np.testing.assert_allclose(stamps - stamps[0], np.arange(721) * 1e9 / 6000.0, atol=1.0)
+    assert [time_to_ns(b.header.stamp) for b in blocks] == [int(b.stamp_ns[-1]) for b in blocks]
+    assert {b.speed_rpm for b in blocks} == {1000.0}
+    model = CylinderPressureModel(*model_configs())
+    np.testing.assert_allclose(np.concatenate([b.cylinder_pressure_pa for b in blocks]),
+                               model.pressure_pa(angles), rtol=1e-12)
 
 
 def test_start_mid_cycle_and_resolution(recorder):

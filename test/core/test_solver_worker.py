@@ -1,0 +1,111 @@
+"""The solver worker: never one step across a gap in the input; stale pressure flagged."""
+
+import math
+
+import numpy as np
+import pytest
+
+from skirt_ros.core.config import SimConfig
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.simulation import Simulation
+from skirt_ros.solver_worker import SolverWorker
+from skirt_ros.stepping import CrankStepper, StepQueue, StepRequest
+
+CONFIG = SimConfig.from_flat({'grid.n_axial': 10, 'grid.n_circumferential': 6})
+RPM = 1000.0
+NS_PER_DEG = 1e9 / (6.0 * RPM)
+T0_NS = 10**9
+
+
+def make_worker(config=CONFIG):
+    """Return a worker whose results and errors land in lists (solve() runs it here)."""
+    out = {'results': [], 'summaries': [], 'errors': []}
+
+    def on_result(request, result, summary):
+        out['results'].append((request, result))
+        if summary is not None:
+            out['summaries'].append(summary)
+    worker = SolverWorker(Simulation(config), StepQueue(10, 144), on_result,
+                          out['errors'].append)
+    return worker, out
+
+
+def request(k, pressure_pa=1e5, **kw):
+    return StepRequest(k, 5.0 * (k % 144), T0_NS + round(5 * k * NS_PER_DEG), RPM,
+                       pressure_pa, **kw)
+
+
+def test_a_300_deg_gap_restarts_the_solver_instead_of_one_300_deg_step():
+    # Issue 16: one 300 deg gap at 1000 rpm made the node integrate it as one step;
+    # the state ran away (eccentricity 1e53 against a 20.5 um clearance) for good.
+    pressure = CylinderPressureModel(CONFIG.engine, CONFIG.pressure_model)
+    stepper = CrankStepper()
+    worker, out = make_worker()
+    degrees = [d for d in range(0, 3 * 720) if not 400 < d <= 700]   # 0..400, 701..2159
+    for d in degrees:
+        t = T0_NS + round(d * NS_PER_DEG)
+        ready = stepper.add_pressure(t, float(pressure.pressure_pa(d % 720)))
+        ready += stepper.add_crank(t, float(d % 720), RPM)
+        for r in ready:
+            worker.solve(r)
+    assert out['errors'] == []
+    assert stepper.resyncs == 1 and worker.gaps_resumed == 1
+    angles = [req.crank_angle_deg for req, _ in out['results']]
+    i_gap = angles.index(705.0)
+    assert angles[i_gap - 1] == 400.0
+    assert out['results'][i_gap][0].after_gap
+    # the barrel profile lets e pass the clearance c a little; the runaway reached 1e53 m
+    clearance = CONFIG.piston.radial_clearance_m
+    for _, res in out['results']:
+        assert res.converged, res.crank_angle_deg
+        assert max(abs(res.eccentricity_top_m), abs(res.eccentricity_bottom_m)) < 2 * clearance
+    # cycle 0 closed as a partial one at the gap; the next two cycles are whole
+    assert [s.cycle for s in out['summaries']] == [0, 1, 2]
+    full = out['summaries'][2]
+    assert math.isfinite(full.fmep_pa) and 0 < full.fmep_pa < 1e5
+
+
+def test_resume_after_gap_keeps_the_piston_state_and_drops_the_history():
+    # A resumed step equals the first step of a fresh Simulation started from the
+    # same piston state: the eccentricities, their rates and the cavitated sets.
+    pressure = CylinderPressureModel(CONFIG.engine, CONFIG.pressure_model)
+    resumed = Simulation(CONFIG)
+    for k in range(41):
+        resumed.step(5.0 * k, float(pressure.pressure_pa(5.0 * k)), RPM)
+    fresh = Simulation(CONFIG)
+    fresh.e, fresh.e_rate, fresh.sets = resumed.e.copy(), resumed.e_rate.copy(), \
+        resumed.sets.copy()
+    resumed.resume_after_gap()
+    for phi in (500.0, 505.0, 510.0):
+        a = resumed.step(phi, float(pressure.pressure_pa(phi)), RPM)
+        b = fresh.step(phi, float(pressure.pressure_pa(phi)), RPM)
+        for name in ('eccentricity_top_m', 'eccentricity_bottom_m', 'friction_force_n',
+                     'moft_m'):
+            assert getattr(a, name) == getattr(b, name), (phi, name)
+        np.testing.assert_array_equal(a.hydrodynamic_pressure_pa, b.hydrodynamic_pressure_pa)
+    summary = resumed.pop_cycle_summary()    # the 41 steps before the gap: a partial cycle
+    assert summary.cycle == 0 and a.cycle == 1
+    assert resumed.pop_cycle_summary() is None
+
+
+def test_the_worker_resumes_on_any_advance_but_one_step():
+    worker, out = make_worker()
+    for k in (0, 1, 2):
+        worker.solve(request(k))
+    assert worker.gaps_resumed == 0
+    worker.solve(request(4))                   # 10 deg: a step was lost
+    assert worker.gaps_resumed == 1
+    worker.solve(request(5 + 3 * 144))         # cycles skipped by the queue: one step on
+    assert worker.gaps_resumed == 1
+    worker.solve(request(6 + 3 * 144, after_gap=True))   # a time gap with 5 deg between
+    assert worker.gaps_resumed == 2
+    assert out['errors'] == [] and len(out['results']) == 6
+
+
+@pytest.mark.parametrize('source, stale', [('measured', False), ('last_good', True)])
+def test_a_step_on_the_last_good_pressure_is_flagged(source, stale):
+    worker, out = make_worker()
+    worker.solve(request(0, pressure_source=source))
+    (_, result), = out['results']
+    assert result.pressure_stale is stale
+    assert worker.steps_pressure_stale == int(stale)
