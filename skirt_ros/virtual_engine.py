@@ -156,11 +156,11 @@ class VirtualEngine(Node):
         self.block_samples = values['block_samples']
         if self.block_samples:
             self.block_pub = self.create_publisher(CrankPressureBlock, BLOCK_TOPIC, qos)
-            self._publishers = (self.block_pub,)
+            self._input_publishers = (self.block_pub,)
         else:
             self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
             self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
-            self._publishers = (self.crank_pub, self.pressure_pub)
+            self._input_publishers = (self.crank_pub, self.pressure_pub)
         self._crank_cdr = crank_angle_writer('crankshaft')
         self._pressure_cdr = fluid_pressure_writer('cylinder')
         self.rate_factor = values['rate_factor']
@@ -173,7 +173,7 @@ class VirtualEngine(Node):
 
     def _ready(self):
         want = self.values['wait_for_subscribers']
-        return all(pub.get_subscription_count() >= want for pub in self._publishers)
+        return all(pub.get_subscription_count() >= want for pub in self._input_publishers)
 
     def _tick(self):
         """Publish every sample due by now."""

@@ -431,7 +431,8 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
     # every step from 0 to 230 deg is there: nothing was stepped across or lost
     assert [s.crank_angle_deg for s in states] == [5.0 * k for k in range(47)]
     rejected = {k[len('rejected.'):]: int(v)
-                for k, v in diag['skirt_solver: inputs'].items() if k.startswith('rejected.')}
+                for k, v in diag['skirt_solver: inputs'].items()
+                if k.startswith('rejected.') and v != '0'}
     assert rejected == {'non_finite': 2, 'negative_pressure': 1, 'angle_out_of_range': 1,
                         'zero_stamp': 1, 'stamp_out_of_order': 1, 'angle_backwards': 1,
                         'angle_jump': 1, 'speed_absurd': 1, 'pressure_timeout': 29}
