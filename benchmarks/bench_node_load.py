@@ -136,11 +136,20 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         engine_cpu = 0.0
         rss = []
         next_rss = t0
+        next_progress = t0 + 60.0
         while engine.poll() is None:
             engine_cpu = max(engine_cpu, engine_stat.cpu_s())
-            if time.monotonic() >= next_rss:
+            now = time.monotonic()
+            if now >= next_rss:
                 rss.append(round(node_stat.rss_mb(), 1))
                 next_rss += 10.0
+            if now >= next_progress:   # a line a minute: the figures of any shorter run
+                progress = {k: v - base[k] for k, v in counters(probe.latest).items()}
+                print(json.dumps({'elapsed_s': round(now - t0), **progress,
+                                  'node_rss_mb': rss[-1],
+                                  'load_average_1min': round(os.getloadavg()[0], 2)}),
+                      file=sys.stderr, flush=True)
+                next_progress += 60.0
             time.sleep(0.2)
         wall_s = time.monotonic() - t0
         node_cpu = node_stat.cpu_s() - node_cpu0
