@@ -39,10 +39,6 @@ SOLVER_NODE_PARAMETERS = (
                           'transducers measure up to 2.5e7-3e7 Pa'),
     Parameter('input_queue_size', 2000, int, 1, 1000000, low_inclusive=True,
               description='history depth of the crank-angle and pressure subscriptions'),
-    Parameter('input_batch_period_s', 0.002, float, 0.0, 0.1, unit='s', low_inclusive=True,
-              description='pause of the input callbacks after each batch of samples, so '
-                          'that one executor wake-up takes the samples queued meanwhile '
-                          '(0 = a wake-up per message)'),
     Parameter('step_queue_size', 144, int, 1, 1000000, low_inclusive=True,
               description='steps queued for the solver at most; when full, whole cycles '
                           'are skipped (see stepping.StepQueue)'),

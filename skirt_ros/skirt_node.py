@@ -73,7 +73,6 @@ class SkirtSolverNode(Node):
         self.steps_published = 0
         self.mcap = self._open_mcap(s['mcap_path'])
         self.log_inputs = self.mcap is not None and s['mcap_log_inputs']
-        self.input_batch_period_s = s['input_batch_period_s']
         self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
         self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
         self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
@@ -142,23 +141,14 @@ class SkirtSolverNode(Node):
     # -- inputs (executor thread) --------------------------------------------------------
 
     def _drain(self, sub, data, handle):
-        """
-        Handle data, then the samples already queued on sub; then let the next ones gather.
-
-        An executor wake-up costs more than a sample (the receive path took 47 us per
-        message on the two topics at 6 kHz each, 23-27 us with 2 ms batches): sleeping
-        input_batch_period_s after a batch lets the next samples queue in the
-        subscription (input_queue_size deep), so one wake-up takes many.
-        """
+        """Handle data, then the samples already queued on sub (fewer executor wake-ups)."""
         handle(data)
         for _ in range(DRAIN_MAX):
             with sub.handle:
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is None:
-                break
+                return
             handle(taken[0])
-        if self.input_batch_period_s:
-            time.sleep(self.input_batch_period_s)
 
     def _on_crank(self, data):
         self._drain(self.crank_sub, data, self._crank_sample)
