@@ -39,3 +39,5 @@ bool converged
 # Why the step failed ('' when converged): the solver went back to its last physical state
 # and these figures are that state's, not a solution at this crank angle.
 string failure_reason
+# The step used the last good cylinder pressure: none arrived within pressure_timeout_s.
+bool pressure_stale

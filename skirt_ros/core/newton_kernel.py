@@ -54,7 +54,7 @@ SOLVED = 0
 HELD = 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def friction(p, theta, h, p_c, mu, u_liner, contact_shear, tan_conrod, skirt):
     """(F_f, F_f tan(phi), M_f, film part, contact part) of the shear on the skirt [N, N m]."""
     f_h, f_c, m_f = shear_sums(p, theta, h, p_c, mu, u_liner, contact_shear, skirt.wf_force,
@@ -63,7 +63,7 @@ def friction(p, theta, h, p_c, mu, u_liner, contact_shear, tan_conrod, skirt):
     return np.array([f_f, f_f * tan_conrod, m_f, f_h, f_c])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _loads(p, p_c, case, skirt):
     """Lateral force, moment and modal forces of the normal pressure p + p_c."""
     force, moment = pressure_loads(p, p_c, skirt.w_force, skirt.w_moment)
@@ -74,14 +74,14 @@ def _loads(p, p_c, case, skirt):
     return force, moment, modal
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _modal_weights(case, skirt):
     """Mode shapes times node areas (n_modes, nodes): V^T F = weights @ pressure."""
     n_modes = case.modes.shape[0]
     return (case.modes * skirt.node_area_m2).reshape(n_modes, -1)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _residual(x, force, moment, modal, fric, case):
     """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
     res = case.mass_term @ x - case.inertia
@@ -92,13 +92,13 @@ def _residual(x, force, moment, modal, fric, case):
     return res
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _contact(h, skirt):
     return contact_pressure(h, skirt.contact_kind, skirt.contact_params, skirt.contact_ln_x,
                             skirt.contact_ln_delta)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     g = case.g
@@ -130,7 +130,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
                  scales, solved)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _newton_step(jac, rhs):
     """
     Solve for the Newton step: partial-pivot elimination, least squares if singular.
@@ -165,7 +165,7 @@ def _newton_step(jac, rhs):
     return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _limited(delta, state, case, settings):
     """
     Scale a step so no film node changes by more than trust_ratio of its gap (trust region).
@@ -178,7 +178,7 @@ def _limited(delta, state, case, settings):
     return delta if ratio <= limit else delta * (limit / ratio)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _toward_hold(start, hold, case, settings):
     """
     Pull a start toward the hold point until no node's film closes by more than trust_ratio.
@@ -204,7 +204,7 @@ def _toward_hold(start, hold, case, settings):
     return hold + t * (start - hold)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _norm(residual, skirt):
     """Size of a residual in N: force, moment over the skirt length, modal forces."""
     scaled = residual.copy()
@@ -212,7 +212,7 @@ def _norm(residual, skirt):
     return np.sqrt(np.sum(scaled * scaled))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _settled(delta, case, settings):
     """Tell whether a Newton step moves e (and the deformation) by less than the tolerance."""
     tol = settings.eccentricity_tolerance_m
@@ -221,7 +221,7 @@ def _settled(delta, case, settings):
     return delta.shape[0] == 2 or np.max(np.abs(delta[2:])) <= tol
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _predicted(state, x, case, skirt, settings):
     """Fields at x by superposition from state; ok = False if a node would switch."""
     h = film_m(case.h_base_m, x, case.g)
@@ -277,7 +277,7 @@ def _predicted(state, x, case, skirt, settings):
                  state.z, state.scales, state.solved)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _converged(x, state, case, skirt, settings, sets, counters, work):
     """Damped Newton with exact land solves until the unknowns settle."""
     it = 0
@@ -308,7 +308,7 @@ def _converged(x, state, case, skirt, settings, sets, counters, work):
     return x, state, it, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _field_guess(x, p_guess, theta_guess, sets, template):
     """Return a state whose superposition data reproduce given fields (a set guess)."""
     n_lands, n_s, n_c = sets.shape
@@ -323,7 +323,7 @@ def _field_guess(x, p_guess, theta_guess, sets, template):
                  template.jacobian, z, np.ones(n_lands), sets.copy())
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess, theta_guess,
                   use_field_guess, work):
     """

@@ -42,6 +42,8 @@ class StepResult:
     converged: bool = True
     # Why the step failed ('' when converged): the stepper went back to its last good state.
     failure_reason: str = ''
+    # The step used the last good cylinder pressure: none arrived within the timeout.
+    pressure_stale: bool = False
     # FilmField: grid coordinates and (n_axial, n_circumferential) fields.
     axial_position_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     theta_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
