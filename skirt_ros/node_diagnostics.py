@@ -3,7 +3,8 @@
 
 Tasks: ``skirt_solver: inputs`` (rates, rejected inputs by reason), ``skirt_solver:
 solver`` (lag, dropped and skipped steps, convergence), ``skirt_solver: warm-up``
-(cycles until periodic) and ``skirt_solver: logging`` (MCAP and Rerun sinks).
+(cycles until periodic), ``skirt_solver: logging`` (MCAP and Rerun sinks) and
+``skirt_solver: identity`` (other nodes of the same name on the domain).
 """
 
 import math
@@ -61,34 +62,76 @@ def inputs_status(stats):
 
 
 def solver_status(stats):
-    """Report steps made, lag, dropped/skipped steps and convergence."""
+    """
+    Report steps made, lag, dropped/skipped steps and convergence, worst problem first.
+
+    Every problem of the period is named in the message; the level is the worst one's:
+    a solver exception, a step that did not converge or ran away (ERROR) outrank falling
+    behind (WARN), so a WARN never hides an ERROR.
+    """
     values = {k: stats[k] for k in (
         'steps_solved', 'steps_queued', 'steps_waiting_for_pressure', 'steps_dropped',
         'cycles_skipped', 'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s',
-        'not_converged', 'solver_errors')}
+        'not_converged', 'runaway', 'films_withheld', 'solver_errors')}
+    values['last_failure'] = stats['last_failure']
+    problems = []   # (level, text), in order of importance
     if stats['solver_errors_in_period']:
-        return _status('solver', ERROR, f'solver raised: {stats["last_error"]}', values)
-    if stats['steps_dropped_in_period']:
-        return _status('solver', WARN, f'falling behind: {stats["steps_dropped_in_period"]} '
-                       'steps dropped', values)
+        problems.append((ERROR, f'solver raised: {stats["last_error"]}'))
+    if stats['runaway_in_period']:
+        problems.append((ERROR, f'{stats["runaway_in_period"]} steps ran away'))
     if stats['not_converged_in_period']:
-        return _status('solver', WARN, f'{stats["not_converged_in_period"]} steps not '
-                       'converged', values)
-    return _status('solver', OK, 'stepping' if stats['steps_solved'] else 'waiting', values)
+        problems.append((ERROR, f'{stats["not_converged_in_period"]} steps not converged'))
+    if stats['runaway_in_period'] or stats['not_converged_in_period']:
+        problems.append((ERROR, f'last: {stats["last_failure"]}'))
+    if stats['steps_dropped_in_period']:
+        problems.append((WARN, f'falling behind: {stats["steps_dropped_in_period"]} steps '
+                               'dropped'))
+    if not problems:
+        return _status('solver', OK, 'stepping' if stats['steps_solved'] else 'waiting',
+                       values)
+    level = max(level for level, _ in problems)
+    return _status('solver', level, '; '.join(text for _, text in problems), values)
 
 
 def warmup_status(stats):
-    """Report cycles done, periodic residual and the estimated cycles until periodic."""
+    """
+    Report cycles done, periodic residual and the estimated cycles until periodic.
+
+    OK while the residual decays towards the tolerance within solver.max_cycles more
+    cycles; WARN when it does not decay, or would need more than that.
+    """
     remaining = cycles_until_periodic(stats['periodic_residuals'], stats['periodic_tolerance'])
-    residuals = stats['periodic_residuals']
+    residuals = [r for r in stats['periodic_residuals'] if r is not None and math.isfinite(r)]
+    max_cycles = stats.get('max_cycles', 12)
     values = {'cycles_completed': stats['cycles_completed'],
               'periodic_residual': residuals[-1] if residuals else math.nan,
               'periodic_tolerance': stats['periodic_tolerance'],
               'cycles_until_periodic': 'unknown' if remaining is None else remaining}
     if remaining == 0:
         return _status('warm-up', OK, 'periodic', values)
-    text = 'unknown' if remaining is None else f'about {remaining}'
-    return _status('warm-up', OK, f'warming up: {text} cycles until periodic', values)
+    if len(residuals) < 2:
+        return _status('warm-up', OK, f'warming up: {stats["cycles_completed"]} cycles done, '
+                       'too few to estimate the cycles until periodic', values)
+    if remaining is None:
+        return _status('warm-up', WARN, f'not approaching periodic: residual '
+                       f'{residuals[-1]:.3g} after {residuals[-2]:.3g} (tolerance '
+                       f'{stats["periodic_tolerance"]:.3g})', values)
+    if remaining > max_cycles:
+        return _status('warm-up', WARN, f'barely approaching periodic: about {remaining:.3g} '
+                       f'cycles until periodic (more than solver.max_cycles = {max_cycles})',
+                       values)
+    return _status('warm-up', OK, f'warming up: about {remaining} cycles until periodic',
+                   values)
+
+
+def identity_status(stats):
+    """Report the node's name; WARN while other nodes of the same name are on the domain."""
+    values = {'node_name': stats.get('node_name', NODE_NAME),
+              'other_nodes_of_this_name': stats.get('namesakes', 0)}
+    if values['other_nodes_of_this_name']:
+        return _status('identity', WARN, f'{values["other_nodes_of_this_name"]} other node(s) '
+                       f'named {values["node_name"]} on this domain', values)
+    return _status('identity', OK, 'unique name', values)
 
 
 def logging_status(stats):
@@ -103,6 +146,7 @@ def logging_status(stats):
 def diagnostic_array(stats, stamp):
     """Build the DiagnosticArray of one stats snapshot."""
     msg = DiagnosticArray(status=[inputs_status(stats), solver_status(stats),
-                                  warmup_status(stats), logging_status(stats)])
+                                  warmup_status(stats), logging_status(stats),
+                                  identity_status(stats)])
     msg.header.stamp = stamp
     return msg

@@ -13,7 +13,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter as RosParameter
 
 from skirt_ros.core.config import ConfigError, Parameter, PARAMETERS
-from skirt_ros.io.config_file import parse_override
+from skirt_ros.io.config_file import load_params, parse_override
 
 # Parameters of the skirt_solver node that are not simulation settings.
 SOLVER_NODE_PARAMETERS = (
@@ -135,3 +135,37 @@ def command_line_overrides(argv, params):
                 value = [float(v) for v in value]
             out.append(RosParameter(name, value=value))
     return out
+
+
+def check_command_line(argv, node_name):
+    """
+    Refuse a command line rcl would ignore or fail on, with one clear line (ConfigError).
+
+    A node takes only ROS arguments: ``--params-file`` before ``--ros-args`` would be
+    ignored silently, so any non-ROS argument is refused. Each ``--params-file`` must be
+    a readable params file (rcl would raise a traceback from rclpy.init).
+    """
+    tokens = list(argv or ())[1:]
+    ros, plain = [], []
+    in_ros_args = False
+    for token in tokens:
+        if token == '--ros-args':
+            in_ros_args = True
+        elif token == '--':
+            in_ros_args = False
+        else:
+            (ros if in_ros_args else plain).append(token)
+    if plain:
+        raise ConfigError(f'unexpected argument {plain[0]!r}: the node takes only ROS '
+                          'arguments, e.g. --ros-args --params-file FILE -p key:=value')
+    for i, token in enumerate(ros):
+        if token == '--params-file':
+            if i + 1 >= len(ros):
+                raise ConfigError('--params-file needs a file name')
+            load_params(ros[i + 1], node_name)   # ConfigError: missing, unreadable, bad YAML
+
+
+def ros_init_error(err):
+    """One line of an rclpy.init failure (rcl's text without its source locations)."""
+    text = str(err).split(', at /')[0]
+    return f'cannot start ROS: {text}'

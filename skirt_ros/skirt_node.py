@@ -3,18 +3,22 @@ Node skirt_solver: the piston-skirt solver stepped live by crank angle and press
 
 Subscribes /engine/crank_angle (skirt_msgs/CrankAngle) and /engine/cylinder_pressure
 (sensor_msgs/FluidPressure) best effort; publishes /skirt/state every step,
-/skirt/film every film_every_n_steps steps and /skirt/cycle every cycle (reliable,
-depth 10), and /diagnostics. Callbacks only validate and queue (stepping.py holds
-the bad-input policy); the solver runs in a worker thread (solver_worker.py).
+/skirt/film every film_every_n_steps steps (not for a step that did not converge) and
+/skirt/cycle every cycle (QoS in qos.py), /diagnostics, and /skirt/status (the startup
+handshake, node_status.py). Callbacks only validate and queue (stepping.py holds the
+bad-input policy); the solver runs in a worker thread (solver_worker.py).
 """
 
+import math
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -22,13 +26,16 @@ from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
 
 from skirt_ros import node_diagnostics
+from skirt_ros import node_status
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.config_file import load_oils
-from skirt_ros.node_params import command_line_overrides, declare, SOLVER_NODE_PARAMETERS
+from skirt_ros.node_params import check_command_line, command_line_overrides, declare
+from skirt_ros.node_params import ros_init_error, SOLVER_NODE_PARAMETERS
+from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
 from skirt_ros.solver_worker import SolverWorker
 from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
 
@@ -37,8 +44,9 @@ PRESSURE_TOPIC = '/engine/cylinder_pressure'
 STATE_TOPIC = '/skirt/state'
 FILM_TOPIC = '/skirt/film'
 CYCLE_TOPIC = '/skirt/cycle'
-OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        history=HistoryPolicy.KEEP_LAST)
+DIAGNOSTICS_TOPIC = '/diagnostics'
+# A step whose eccentricity exceeds this many radial clearances has run away.
+RUNAWAY_CLEARANCES = 2.0
 # One callback takes at most this many queued samples, so the other topic is served too.
 DRAIN_MAX = 256
 RUNTIME_KEYS = ('oil.', 'contact.boundary_friction_coefficient', 'film_every_n_steps')
@@ -68,12 +76,18 @@ class SkirtSolverNode(Node):
         self.stepper = CrankStepper(stepper_cfg)
         self.film_every_n_steps = s['film_every_n_steps']
         self.steps_published = 0
+        self.outcomes = {'not_converged': 0, 'runaway': 0, 'films_withheld': 0,
+                         'last_failure': ''}
         self.mcap = self._open_mcap(s['mcap_path'])
         self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
         self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
         self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
-        self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, OUTPUT_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, CYCLE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                              DIAGNOSTICS_QOS)
+        self.status_pub = self.create_publisher(DiagnosticStatus, node_status.STATUS_TOPIC,
+                                                node_status.STATUS_QOS)
+        self._namesakes = 0
         self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
         # Load (or compile) the solver's kernels now, not on the first step at the bench.
         seconds = load_kernels()
@@ -83,9 +97,11 @@ class SkirtSolverNode(Node):
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.BEST_EFFORT)
         self.crank_sub = self.create_subscription(
-            CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True)
+            CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True,
+            event_callbacks=self._matched_events())
         self.pressure_sub = self.create_subscription(
-            FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True)
+            FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True,
+            event_callbacks=self._matched_events())
         self._rejected_seen = {}
         self._last_warn = {}
         self._diag = {'t': time.monotonic(), 'received': {}, 'rejected': {},
@@ -97,24 +113,72 @@ class SkirtSolverNode(Node):
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
             f'oil {self.config.oil.name}')
+        self._publish_status(node_status.READY)
+
+    # -- startup handshake ---------------------------------------------------------------
+
+    def _matched_events(self):
+        return SubscriptionEventCallbacks(
+            matched=lambda info: self._publish_status(node_status.READY))
+
+    def _publish_status(self, state):
+        """Publish (and log) the status: state and the publishers each input reader matched."""
+        matched = {CRANK_TOPIC: self.crank_sub.get_publisher_count(),
+                   PRESSURE_TOPIC: self.pressure_sub.get_publisher_count()}
+        values = {'mcap_path': self.mcap.path if self.mcap is not None else ''}
+        msg = node_status.status_msg(state, matched, values)
+        try:
+            self.status_pub.publish(msg)
+        except Exception:  # noqa: B902 rclpy raises RCLError once shut down
+            return
+        if self.mcap is not None:
+            self.mcap.write(node_status.STATUS_TOPIC, msg, time.time_ns())
+
+    def _check_namesakes(self):
+        """Warn when another node of this node's name and namespace is on the domain."""
+        me = (self.get_name(), self.get_namespace())
+        count = sum(1 for n in self.get_node_names_and_namespaces() if n == me)
+        if count > 1 and count != self._namesakes:
+            self.get_logger().warning(
+                f'{count - 1} other node(s) named {self.get_fully_qualified_name()} on ROS '
+                f'domain {self.get_domain_id()}: their outputs mix with those of this one, and a '
+                'set_parameters call reaches whichever answers; give each a unique name '
+                '(--ros-args -r __node:=NAME) or domain')
+        self._namesakes = count
+        return max(0, count - 1)
 
     # -- sinks ---------------------------------------------------------------------------
 
     def _open_mcap(self, path):
+        """Open the MCAP log; ConfigError (the node refuses to start) if it cannot be."""
         if not path:
             return None
         from skirt_ros.io.mcap_log import McapLogger
         from skirt_ros.io.offline import register_topics
         logger = McapLogger(path)
-        register_topics(logger, with_inputs=self.settings['mcap_log_inputs'])
+        if logger.error:
+            logger.close()
+            raise ConfigError(f'mcap_path = {path!r}: {logger.error}')
+        register_topics(logger, with_inputs=self.settings['mcap_log_inputs'],
+                        with_diagnostics=True)
+        if logger.rotated_to:
+            self.get_logger().warning(f'mcap_path {path} existed: the previous log was '
+                                      f'moved to {logger.rotated_to} (logs are never '
+                                      'overwritten)')
         self.get_logger().info(f'logging to {path}')
         return logger
 
     def _open_rerun(self, mode, target):
         if mode == 'off':
             return None
+        from skirt_ros.io.log_files import rotate_existing
         from skirt_ros.io.rerun_sink import RerunSink
         try:
+            if mode == 'save' and target:
+                moved = rotate_existing(target)
+                if moved:
+                    self.get_logger().warning(f'rerun_target {target} existed: the previous '
+                                              f'recording was moved to {moved}')
             return RerunSink.from_mode(mode, target, announce=self.get_logger().info,
                                        film_every_n_steps=self.film_every_n_steps)
         except (OSError, ValueError, RuntimeError) as err:
@@ -122,6 +186,8 @@ class SkirtSolverNode(Node):
 
     def close(self):
         """Stop the worker, then finish the MCAP file and the Rerun recording."""
+        if self.context.ok():
+            self._publish_status(node_status.STOPPING)
         self.worker.stop()
         if self.mcap is not None:
             self.mcap.close()
@@ -191,8 +257,11 @@ class SkirtSolverNode(Node):
         now_ns = time.time_ns()
         film = self.steps_published % self.film_every_n_steps == 0
         self.steps_published += 1
+        valid = self._judge(result)
         out = [(STATE_TOPIC, self.state_pub, messages.step_to_state_msg(result, stamp))]
-        if film:
+        if film and not valid:
+            self.outcomes['films_withheld'] += 1
+        elif film:
             out.append((FILM_TOPIC, self.film_pub, messages.step_to_film_msg(result, stamp)))
         if summary is not None:
             out.append((CYCLE_TOPIC, self.cycle_pub, messages.cycle_to_msg(summary, stamp)))
@@ -207,6 +276,28 @@ class SkirtSolverNode(Node):
             self.rerun.log_step(result, request.stamp_ns)
             if summary is not None:
                 self.rerun.log_cycle(summary)
+
+    def _judge(self, result):
+        """
+        Count a step that did not converge or ran away; True when its film is valid.
+
+        Such a step's state still goes out (converged = false says so); its film does not.
+        """
+        clearance = self.config.piston.radial_clearance_m
+        eccentricity = max(abs(result.eccentricity_top_m), abs(result.eccentricity_bottom_m))
+        runaway = not (math.isfinite(eccentricity) and math.isfinite(result.friction_force_n)
+                       and eccentricity <= RUNAWAY_CLEARANCES * clearance)
+        if result.converged and not runaway:
+            return True
+        reason = getattr(result, 'failure_reason', '') or 'not converged'
+        if runaway:
+            self.outcomes['runaway'] += 1
+            reason = (f'runaway: eccentricity {eccentricity:.3g} m against a '
+                      f'{clearance:.3g} m clearance ({reason})')
+        self.outcomes['not_converged'] += not result.converged
+        self.outcomes['last_failure'] = (f'step at {result.crank_angle_deg:g} deg of cycle '
+                                         f'{result.cycle}: {reason}')
+        return False
 
     def _on_solver_error(self, text):
         self.get_logger().error(f'solver: {text}; step skipped',
@@ -284,18 +375,22 @@ class SkirtSolverNode(Node):
             'cycles_skipped': self.queue.cycles_skipped,
             'resyncs': st.resyncs, 'lag_s': lag_s, 'last_solver_time_s': w.last_solver_time_s,
             'not_converged': w.not_converged, 'solver_errors': w.errors,
-            'last_error': w.last_error,
+            'last_error': w.last_error, 'runaway': self.outcomes['runaway'],
+            'films_withheld': self.outcomes['films_withheld'],
+            'last_failure': self.outcomes['last_failure'],
+            'runaway_in_period': self.outcomes['runaway'] - prev.get('runaway', 0),
             'steps_dropped_in_period': self.queue.steps_dropped - prev['dropped'],
             'solver_errors_in_period': w.errors - prev['errors'],
             'not_converged_in_period': w.not_converged - prev['not_converged'],
             'cycles_completed': w.cycle_summaries,
             'periodic_residuals': list(w.periodic_residuals),
             'periodic_tolerance': self.config.solver.periodic_tolerance,
+            'max_cycles': self.config.solver.max_cycles,
             'logging': self._logging_stats(),
         }
         self._diag = {'t': now, 'received': received, 'rejected': rejected,
                       'dropped': self.queue.steps_dropped, 'errors': w.errors,
-                      'not_converged': w.not_converged}
+                      'not_converged': w.not_converged, 'runaway': self.outcomes['runaway']}
         return stats
 
     def _logging_stats(self):
@@ -308,14 +403,29 @@ class SkirtSolverNode(Node):
         return out
 
     def _publish_diagnostics(self):
-        stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(node_diagnostics.diagnostic_array(self.stats(), stamp))
+        """Publish /diagnostics (and log it to the MCAP file, so the log explains itself)."""
+        clock = self.get_clock().now()
+        stats = self.stats()
+        stats['namesakes'] = self._check_namesakes()
+        stats['node_name'] = self.get_fully_qualified_name()
+        msg = node_diagnostics.diagnostic_array(stats, clock.to_msg())
+        self.diag_pub.publish(msg)
+        if self.mcap is not None:
+            self.mcap.write(DIAGNOSTICS_TOPIC, msg, time.time_ns(), clock.nanoseconds)
 
 
 def main(args=None):
     """Run the skirt_solver node until SIGINT; exit code 2 on a configuration error."""
     argv = sys.argv if args is None else args
-    rclpy.init(args=args)
+    try:
+        check_command_line(argv, 'skirt_solver')
+        rclpy.init(args=args)
+    except ConfigError as err:
+        print(f'skirt_node: {err}', file=sys.stderr, flush=True)
+        return 2
+    except _rclpy.RCLError as err:
+        print(f'skirt_node: {ros_init_error(err)}', file=sys.stderr, flush=True)
+        return 2
     node = None
     rc = 0
     try:

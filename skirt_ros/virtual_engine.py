@@ -7,7 +7,9 @@ receiver derives the configured speed from them whatever the rate factor.
 Pressure comes from the core single-zone model, or from a CSV trace
 (`pressure_trace_path`); `cycle_variation` scales the heat release of each cycle by
 1 + cycle_variation * N(0, 1) (seeded). With `cycles` > 0 it publishes that many
-cycles plus the closing sample and exits.
+cycles plus the closing sample and exits. With `wait_for_node` it starts only once
+skirt_solver's /skirt/status says its input readers hear every publisher of the two
+topics (node_status.py): a writer that sees a reader does not mean the reader sees it.
 """
 
 from dataclasses import replace
@@ -15,18 +17,23 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle
 
+from skirt_ros import node_status
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
+from skirt_ros.core.pressure_model import trace_unit_warnings
 from skirt_ros.io.messages import time_from_ns
-from skirt_ros.node_params import command_line_overrides, declare, table_for
+from skirt_ros.node_params import check_command_line, command_line_overrides, declare
+from skirt_ros.node_params import ros_init_error, table_for
 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
@@ -48,6 +55,9 @@ ENGINE_NODE_PARAMETERS = (
               description='seed of the cycle-to-cycle variation'),
     Parameter('wait_for_subscribers', 0, int, 0, 1000, low_inclusive=True,
               description='start once both topics have this many subscribers'),
+    Parameter('wait_for_node', False, bool,
+              description='start once skirt_solver reports (on /skirt/status) that it is '
+                          'ready and its readers have matched every publisher of both topics'),
     Parameter('reliable', False, bool,
               description='publish reliable instead of best effort'),
     Parameter('publish_period_s', 0.001, float, 0.0, 1.0, unit='s',
@@ -95,8 +105,12 @@ class EngineSchedule:
         self._pressures = np.atleast_1d(source.pressure_pa(travelled - 720.0 * cycle))
 
 
-def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0):
-    """Return pressure_for_cycle(cycle): the model (varied per cycle) or the CSV trace."""
+def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0, warn=None):
+    """
+    Return pressure_for_cycle(cycle): the model (varied per cycle) or the CSV trace.
+
+    warn(text) is told of a trace's implausible units (bar, rad).
+    """
     if trace_path:
         if variation > 0:
             raise ConfigError('cycle_variation needs the pressure model; it is not applied '
@@ -107,6 +121,8 @@ def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0)
             raise ConfigError(f'pressure_trace_path = {trace_path!r}: {err.strerror}') from None
         except ValueError as err:
             raise ConfigError(f'pressure_trace_path: {err}') from None
+        for text in trace_unit_warnings(trace) if warn is not None else ():
+            warn(f'pressure_trace_path: {text}')
         return lambda cycle: trace
     if variation == 0:
         model = CylinderPressureModel(engine_cfg, model_cfg)
@@ -137,12 +153,17 @@ class VirtualEngine(Node):
             engine_cfg.speed_rpm, values['resolution_deg'], values['start_angle_deg'],
             values['cycles'], pressure_source(engine_cfg, model_cfg,
                                               values['pressure_trace_path'],
-                                              values['cycle_variation'], values['seed']))
+                                              values['cycle_variation'], values['seed'],
+                                              warn=self.get_logger().warning))
         reliability = (ReliabilityPolicy.RELIABLE if values['reliable']
                        else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
         self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
         self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+        self.node_status = None
+        if values['wait_for_node']:
+            self.create_subscription(DiagnosticStatus, node_status.STATUS_TOPIC,
+                                     self._on_node_status, node_status.STATUS_QOS)
         self.rate_factor = values['rate_factor']
         self.published = 0
         self.done = False
@@ -151,10 +172,19 @@ class VirtualEngine(Node):
         self._t0_ns = None
         self._timer = self.create_timer(values['publish_period_s'], self._tick)
 
+    def _on_node_status(self, msg):
+        self.node_status = msg
+
     def _ready(self):
+        """Tell whether the subscribers (and with wait_for_node, the node) hear us."""
         want = self.values['wait_for_subscribers']
-        return (self.crank_pub.get_subscription_count() >= want
-                and self.pressure_pub.get_subscription_count() >= want)
+        if not (self.crank_pub.get_subscription_count() >= want
+                and self.pressure_pub.get_subscription_count() >= want):
+            return False
+        if not self.values['wait_for_node']:
+            return True
+        counts = {topic: self.count_publishers(topic) for topic in (CRANK_TOPIC, PRESSURE_TOPIC)}
+        return node_status.inputs_matched(self.node_status, counts)
 
     def _tick(self):
         """Publish every sample due by now."""
@@ -195,7 +225,15 @@ class VirtualEngine(Node):
 def main(args=None):
     """Run the virtual engine until stopped or until its cycles are published."""
     argv = sys.argv if args is None else args
-    rclpy.init(args=args)
+    try:
+        check_command_line(argv, 'virtual_engine')
+        rclpy.init(args=args)
+    except ConfigError as err:
+        print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
+        return 2
+    except _rclpy.RCLError as err:
+        print(f'virtual_engine: {ros_init_error(err)}', file=sys.stderr, flush=True)
+        return 2
     node = None
     rc = 0
     try:
@@ -208,7 +246,7 @@ def main(args=None):
                                    f'({rate:.0f} per s per topic); exiting')
             time.sleep(0.5)  # let best-effort samples in flight reach the subscribers
     except ConfigError as err:
-        print(f'virtual_engine: {err}', flush=True)
+        print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
         rc = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -14,3 +14,9 @@ float64 max_contact_pressure_pa
 # Largest change of the eccentricities from the previous cycle, relative to the clearance [-].
 float64 periodic_residual
 bool periodic
+# Solver steps summarised in this cycle. A whole cycle has 720 / solver.step_deg (144);
+# fewer when the run started mid-cycle or steps were dropped (falling behind, lost input).
+uint32 n_steps
+# True when the cycle holds every step of a whole 720 deg cycle; the figures of a partial
+# cycle (fmep_pa, friction_work_j, ...) are not comparable with those of a whole one.
+bool complete

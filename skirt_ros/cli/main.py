@@ -15,9 +15,17 @@ SUBCOMMANDS = {
 }
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        """Print 'PROG: MESSAGE (see PROG --help)' and exit with 2."""
+        self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
+
+
 def build_parser():
     """Build the argument parser with every subcommand that is installed."""
-    parser = argparse.ArgumentParser(prog='skirt', description=__doc__)
+    parser = OneLineErrorParser(prog='skirt', description=__doc__)
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     for name, help_text in SUBCOMMANDS.items():
         try:

@@ -1,11 +1,13 @@
 """Run the skirt solver over whole engine cycles, without ROS, and report per cycle."""
 
 import argparse
-import json
+import contextlib
 import sys
 
+from skirt_ros.cli.json_output import check_json_path, STDOUT, write_json
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
+from skirt_ros.core.pressure_model import trace_unit_warnings
 from skirt_ros.core.runner import run_cycles
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io.config_file import load_sim_config
@@ -41,10 +43,13 @@ def config_from_args(args):
     return load_sim_config(args.config, overrides)
 
 
-def pressure_from_args(args, config):
-    """Return the cylinder-pressure source: a CSV trace or the single-zone model."""
+def pressure_from_args(args, config, command='sim'):
+    """Return the cylinder-pressure source: a CSV trace (units checked) or the model."""
     if args.pressure_trace:
-        return PressureTrace.from_csv(args.pressure_trace)
+        trace = PressureTrace.from_csv(args.pressure_trace)
+        for warning in trace_unit_warnings(trace):
+            print(f'skirt {command}: warning: {warning}', file=sys.stderr)
+        return trace
     return CylinderPressureModel(config.engine, config.pressure_model)
 
 
@@ -52,7 +57,7 @@ def load_case(args, command):
     """Return (config, pressure) from the shared options, or None after printing the error."""
     try:
         config = config_from_args(args)
-        return config, pressure_from_args(args, config)
+        return config, pressure_from_args(args, config, command)
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt {command}: {err}', file=sys.stderr)
         return None
@@ -62,10 +67,12 @@ def add_arguments(parser):
     """Add the options of `skirt sim`."""
     add_config_arguments(parser)
     group = parser.add_mutually_exclusive_group()
-    group.add_argument('--cycles', type=int, help='run exactly N cycles')
+    group.add_argument('--cycles', type=_positive_int, help='run exactly N cycles (>= 1)')
     group.add_argument('--until-periodic', action='store_true',
                        help='run until the cycle is periodic (at most solver.max_cycles)')
-    parser.add_argument('--json', metavar='PATH', help='write the results as JSON')
+    parser.add_argument('--json', metavar='PATH',
+                        help="write the results as JSON ('-': to standard output; the table "
+                        'then goes to standard error)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
     parser.add_argument('--rerun', default='off',
                         choices=('off', 'save', 'serve', 'connect', 'spawn'),
@@ -87,10 +94,29 @@ def add_film_every_argument(parser, what):
 
 
 def _positive_int(text):
-    value = int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f'{text!r}: must be an integer >= 1')
     return value
+
+
+def check_arguments(args):
+    """Return the one-line reason why these options do not go together, or None."""
+    if args.input:
+        ignored = [flag for flag, given in (
+            ('--cycles', args.cycles is not None), ('--until-periodic', args.until_periodic),
+            ('--pressure-trace', args.pressure_trace)) if given]
+        if ignored:
+            return (f'--input runs on the recorded crank angle and pressure; '
+                    f'{", ".join(ignored)} would be ignored: drop them')
+    elif args.mcap:
+        return '--mcap needs --input (a recorded log to run on)'
+    if args.rerun_target and args.rerun == 'off':
+        return '--rerun-target needs --rerun save, serve or connect'
+    return check_json_path(args.json)
 
 
 class Progress:
@@ -120,13 +146,25 @@ def print_cycle(summary):
 
 def run(args):
     """Run `skirt sim`; return the exit code."""
+    problem = check_arguments(args)
+    if problem:
+        print(f'skirt sim: {problem}', file=sys.stderr)
+        return 2
+    # With --json -, standard output is the JSON's: everything else goes to stderr.
+    table_out = sys.stderr if args.json == STDOUT else sys.stdout
+    with contextlib.redirect_stdout(table_out):
+        rc, result = _run(args)
+    if rc == 0 and result is not None and args.json:
+        write_json(args.json, result.to_json_dict())
+    return rc
+
+
+def _run(args):
+    """Run the case; return (exit code, RunResult or None)."""
     case = load_case(args, 'sim')
     if case is None:
-        return 2
+        return 2, None
     config, pressure = case
-    if args.mcap and not args.input:
-        print('skirt sim: --mcap needs --input (a recorded log to run on)', file=sys.stderr)
-        return 2
     sim = Simulation.from_config(config)
     sink = None
     if args.rerun != 'off':
@@ -136,7 +174,7 @@ def run(args):
                                        film_every_n_steps=args.film_every_n_steps)
         except (ValueError, OSError) as err:
             print(f'skirt sim: --rerun {args.rerun}: {err}', file=sys.stderr)
-            return 2
+            return 2, None
     progress = Progress(config.solver.steps_per_cycle, not args.quiet)
 
     def on_step(step):
@@ -151,7 +189,7 @@ def run(args):
     print(TABLE_HEADER)
     try:
         if args.input:
-            return _run_on_log(args, sim, on_step, on_cycle)
+            return _run_on_log(args, sim, on_step, on_cycle), None
         result = run_cycles(config, pressure, cycles=args.cycles,
                             until_periodic=args.until_periodic or args.cycles is None,
                             simulation=sim, on_step=on_step, on_cycle=on_cycle)
@@ -159,10 +197,7 @@ def run(args):
         if sink is not None:
             sink.close()
     print(f'converged (periodic): {result.converged}; {result.steps_per_second:.1f} steps/s')
-    if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(result.to_json_dict(), f, indent=1)
-    return 0
+    return 0, result
 
 
 def _run_on_log(args, sim, on_step, on_cycle):

@@ -14,6 +14,7 @@ no heat release the closed phase is exactly the polytropic p V^n = const.
 """
 
 import csv
+import math
 
 import numpy as np
 
@@ -110,25 +111,30 @@ class PressureTrace:
                              f'{p[row]:g} Pa')
         self.crank_angle_deg = phi
         self.pressure_values_pa = p
+        self.source = source
 
     @classmethod
     def from_csv(cls, path):
         """Read two columns (crank angle deg, pressure Pa); a header line is allowed."""
         rows = []
-        with open(path, newline='') as handle:
-            for number, row in enumerate(csv.reader(handle), start=1):
-                if not row or all(not cell.strip() for cell in row):
-                    continue
-                try:
-                    values = [float(cell) for cell in row[:2]]
-                    if len(values) < 2:
-                        raise ValueError
-                except ValueError:
-                    if not rows and number == 1:
-                        continue  # header line
-                    raise ValueError(f'{path}:{number}: expected two numbers (crank angle '
-                                     f'deg, pressure Pa), got {row!r}') from None
-                rows.append(values)
+        try:
+            with open(path, newline='') as handle:
+                for number, row in enumerate(csv.reader(handle), start=1):
+                    if not row or all(not cell.strip() for cell in row):
+                        continue
+                    try:
+                        values = [float(cell) for cell in row[:2]]
+                        if len(values) < 2:
+                            raise ValueError
+                    except ValueError:
+                        if not rows and number == 1:
+                            continue  # header line
+                        raise ValueError(f'{path}:{number}: expected two numbers (crank '
+                                         f'angle deg, pressure Pa), got {row!r}') from None
+                    rows.append(values)
+        except (UnicodeDecodeError, csv.Error) as err:
+            raise ValueError(f'{path}: not a text CSV of (crank angle deg, pressure Pa): '
+                             f'{err}') from None
         data = np.array(rows, dtype=float).reshape(-1, 2)
         return cls(data[:, 0], data[:, 1], source=str(path))
 
@@ -137,6 +143,27 @@ class PressureTrace:
         phi = np.mod(np.asarray(crank_angle_deg, dtype=float), 720.0)
         p = np.interp(phi, self.crank_angle_deg, self.pressure_values_pa, period=720.0)
         return float(p) if p.ndim == 0 else p
+
+
+# Below this peak a cylinder pressure trace is not in Pa (bar or MPa: peak 1-300 bar).
+PLAUSIBLE_PEAK_MIN_PA = 1e4
+# A trace whose crank angles span less than this is in radians (a cycle is 4 pi rad).
+PLAUSIBLE_SPAN_MIN_DEG = 4.0 * math.pi + 1e-9
+
+
+def trace_unit_warnings(trace):
+    """Return a warning per implausible unit of a trace: pressure not in Pa, angle in rad."""
+    out = []
+    peak = float(np.max(trace.pressure_values_pa))
+    if peak < PLAUSIBLE_PEAK_MIN_PA:
+        out.append(f'{trace.source}: peak pressure {peak:g} Pa is below '
+                   f'{PLAUSIBLE_PEAK_MIN_PA:g} Pa; the column must be in Pa (bar x 1e5, '
+                   'MPa x 1e6)')
+    span = float(trace.crank_angle_deg[-1] - trace.crank_angle_deg[0])
+    if span <= PLAUSIBLE_SPAN_MIN_DEG:
+        out.append(f'{trace.source}: crank angles span {span:g} deg, less than 4 pi; the '
+                   'column must be in deg, not rad')
+    return out
 
 
 def peak_pressure(model, resolution_deg=0.05):

@@ -78,6 +78,9 @@ class CycleSummary:
     max_contact_pressure_pa: float = 0.0
     periodic_residual: float = float('nan')
     periodic: bool = False
+    # Steps summarised; complete = every step of a whole cycle (720 / solver.step_deg).
+    n_steps: int = 0
+    complete: bool = False
 
 
 CYCLE_SCALAR_NAMES = tuple(f.name for f in fields(CycleSummary))

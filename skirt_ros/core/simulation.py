@@ -416,6 +416,7 @@ class Simulation:
                                                    for s in steps)),
             max_contact_pressure_pa=float(max(s.max_contact_pressure_pa for s in steps)),
             periodic_residual=residual,
-            periodic=bool(residual <= self.config.solver.periodic_tolerance))
+            periodic=bool(residual <= self.config.solver.periodic_tolerance),
+            n_steps=len(steps), complete=len(steps) == self.config.solver.steps_per_cycle)
         self._cycle_steps = []
         self.cycle += 1

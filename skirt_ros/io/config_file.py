@@ -47,6 +47,8 @@ def _read_yaml(path):
         raise ConfigError(f'{path}: configuration file not found') from None
     except OSError as err:
         raise ConfigError(f'{path}: cannot read ({err.strerror})') from None
+    except UnicodeDecodeError:
+        raise ConfigError(f'{path}: not a text (UTF-8) YAML file') from None
     try:
         return yaml.load(text, Loader=_Loader)
     except yaml.MarkedYAMLError as err:

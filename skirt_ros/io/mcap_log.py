@@ -13,6 +13,8 @@ waits for the disk; a full queue counts `messages_dropped`. I/O failures never
 raise from `write`/`close`: they set `error` and logging stops. Every chunk on
 disk is followed by a valid DataEnd + Footer, so after SIGKILL at most
 `chunk_size_bytes` / `flush_interval_s` of messages are lost (docs/MCAP.md).
+A file already at the path is never overwritten: it is rotated to a numbered name
+first (io/log_files.py; `rotated_to` says where), then the new file is created.
 """
 
 import atexit
@@ -24,6 +26,7 @@ import time
 import zlib
 
 from skirt_ros.io import msg_schema
+from skirt_ros.io.log_files import rotate_existing
 import yaml
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -114,7 +117,9 @@ class McapFileWriter:
         if self.compression == 'zstd':
             import zstandard
             self._compressor = zstandard.ZstdCompressor(level=3)
-        self._file = open(self.path, 'wb', buffering=0)  # OSError: caller reports it
+        # Never destroy a log: move an existing one aside, then create (never truncate).
+        self.rotated_to = rotate_existing(self.path)   # OSError: caller reports it
+        self._file = open(self.path, 'xb', buffering=0)
         self._end = 0            # end of the data section written so far (tail goes here)
         self.schemas = {}        # name -> (id, record body)
         self.channels = {}       # topic -> (id, record body)
@@ -316,9 +321,11 @@ class McapLogger:
         self._wake = threading.Event()
         self._closed = False
         self._lock = threading.Lock()
+        self.rotated_to = None      # where an existing file at path was moved
         try:
             self._writer = McapFileWriter(self.path, chunk_size_bytes=chunk_size_bytes,
                                           compression=compression)
+            self.rotated_to = self._writer.rotated_to
         except OSError as exc:
             self._writer = None
             self.error = f'MCAP log {self.path}: cannot open for writing: {exc.strerror}'

@@ -73,20 +73,26 @@ def offline_steps(simulation, samples, stepper=None):
 
 
 def register_topics(logger, with_inputs=True, with_diagnostics=False):
-    """Register the live node's topics (and QoS) with an McapLogger."""
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.qos import qos_profile_sensor_data, QoSProfile
+    """
+    Register the live node's topics (and QoS) with an McapLogger.
+
+    with_diagnostics: also /diagnostics and the node's /skirt/status (the live node).
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
     from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+    from skirt_ros import node_status
+    from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
     if with_inputs:
         logger.register(CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
         logger.register(PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
-    output_qos = QoSProfile(depth=10)
-    logger.register(STATE_TOPIC, SkirtState, output_qos)
-    logger.register(FILM_TOPIC, FilmField, output_qos)
-    logger.register(CYCLE_TOPIC, CycleSummary, output_qos)
+    logger.register(STATE_TOPIC, SkirtState, OUTPUT_QOS)
+    logger.register(FILM_TOPIC, FilmField, OUTPUT_QOS)
+    logger.register(CYCLE_TOPIC, CycleSummary, CYCLE_QOS)
     if with_diagnostics:
-        logger.register(DIAGNOSTICS_TOPIC, DiagnosticArray, output_qos)
+        logger.register(DIAGNOSTICS_TOPIC, DiagnosticArray, DIAGNOSTICS_QOS)
+        logger.register(node_status.STATUS_TOPIC, DiagnosticStatus, node_status.STATUS_QOS)
 
 
 def write_offline_outputs(logger, steps, samples_logged=(), *, film_every_n_steps=1,
