@@ -1,0 +1,310 @@
+"""
+Startup, the log and the node's identity, across real processes.
+
+The startup handshake (no input lost at real time), cycle summaries for late joiners,
+a partial first cycle, log rotation on restart, /diagnostics and /skirt/status in the
+MCAP, two nodes of one name, a step that did not converge, and a stalled subscriber.
+"""
+
+import hashlib
+import os
+from pathlib import Path
+import subprocess
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from skirt_msgs.msg import CycleSummary, FilmField, SkirtState
+
+from skirt_ros import node_status
+from skirt_ros.io import mcap_read
+from skirt_ros.io.log_files import rotated_name
+from skirt_ros.processes import stop_process as stop
+from skirt_ros.qos import CYCLE_QOS, OUTPUT_DEPTH, OUTPUT_QOS
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG = str(REPO / 'config' / 'skirt.yaml')
+# A small grid, and a step queue for every step: a loaded machine must not make the node
+# skip cycles (the falling-behind policy) in tests that count steps.
+GRID = ('grid.n_axial:=12', 'grid.n_circumferential:=8', 'step_queue_size:=2000')
+INPUTS = ('/engine/crank_angle', '/engine/cylinder_pressure')
+
+
+def ros_cmd(module, *params):
+    cmd = [sys.executable, '-m', module, '--ros-args', '--params-file', CONFIG]
+    for p in params:
+        cmd += ['-p', p]
+    return cmd
+
+
+def start(module, log_path, *params):
+    log = open(log_path, 'w')
+    return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def run_engine(*params, timeout_s=120):
+    """Run the virtual engine to its end; it waits for the node's readers (wait_for_node)."""
+    engine = subprocess.run(
+        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_node:=true'),
+        env=os.environ.copy(), capture_output=True, text=True, timeout=timeout_s)
+    assert engine.returncode == 0, engine.stderr
+
+
+class Listener:
+    """A test node on the module's domain, spun in a thread."""
+
+    def __init__(self, context, name='listener'):
+        import rclpy
+        self.node = rclpy.create_node(name, context=context)
+        self.status = []
+        self.node.create_subscription(DiagnosticStatus,
+                                      node_status.STATUS_TOPIC, self.status.append,
+                                      node_status.STATUS_QOS)
+        self.diags = []
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, 10)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+    def wait(self, condition, timeout_s, proc=None):
+        end = time.monotonic() + timeout_s
+        while not condition():
+            if proc is not None and proc.poll() is not None:
+                raise AssertionError(f'node exited with {proc.returncode}')
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.05)
+        return True
+
+    def wait_ready(self, proc, timeout_s=60):
+        assert self.wait(lambda: self.status and node_status.status_values(
+            self.status[-1])['state'] == node_status.READY, timeout_s, proc)
+
+    def solver_diag(self):
+        for status in (self.diags[-1].status if self.diags else ()):
+            if status.name == 'skirt_solver: solver':
+                return status
+        return None
+
+
+@pytest.fixture
+def listener(ros_context):
+    p = Listener(ros_context)
+    yield p
+    p.close()
+
+
+def topic_counts(path):
+    counts = {}
+    for m in mcap_read.read_messages(path, None):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return counts
+
+
+# -- the handshake at real time; restarts rotate the log ----------------------------------
+
+def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(listener,
+                                                                           tmp_path):
+    """Three node starts on one mcap_path: every log holds all 721 samples of its run."""
+    mcap_path = tmp_path / 'run.mcap'
+    digests = []
+    for run in range(3):
+        listener.status.clear()
+        node = start('skirt_ros.skirt_node', tmp_path / f'node{run}.log', *GRID,
+                     f'mcap_path:={mcap_path}')
+        try:
+            listener.wait_ready(node)
+            run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
+            assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
+                kv.key: kv.value for kv in d.values}.get('steps_solved') == '145', 60, node)
+        finally:
+            assert stop(node) == 0
+        digests.append(hashlib.sha256(mcap_path.read_bytes()).hexdigest())
+        text = (tmp_path / f'node{run}.log').read_text()
+        if run:
+            assert f'moved to {rotated_name(mcap_path, run)}' in text
+    # run 0's log is now run.1.mcap, run 1's run.2.mcap, run 2's run.mcap: byte for byte
+    paths = [rotated_name(mcap_path, 1), rotated_name(mcap_path, 2), mcap_path]
+    for path, digest in zip(paths, digests):
+        assert hashlib.sha256(Path(path).read_bytes()).hexdigest() == digest
+        counts = topic_counts(path)
+        assert counts['/engine/crank_angle'] == 721, path
+        assert counts['/engine/cylinder_pressure'] == 721, path
+        assert counts['/skirt/state'] == 145 and counts['/skirt/cycle'] == 1
+        assert counts['/diagnostics'] >= 1 and counts[node_status.STATUS_TOPIC] >= 1
+
+
+def test_log_records_diagnostics_and_status_decodable(listener, tmp_path):
+    mcap_path = tmp_path / 'diag.mcap'
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID,
+                 f'mcap_path:={mcap_path}', 'diagnostics_period_s:=0.2')
+    try:
+        listener.wait_ready(node)
+        run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
+        n = len(listener.diags)
+        assert listener.wait(lambda: len(listener.diags) >= n + 3, 30, node)
+    finally:
+        assert stop(node) == 0
+    diags = [m.decode() for m in mcap_read.read_messages(mcap_path, ['/diagnostics'])]
+    names = {s.name for s in diags[-1].status}
+    assert {'skirt_solver: inputs', 'skirt_solver: solver', 'skirt_solver: warm-up',
+            'skirt_solver: logging', 'skirt_solver: identity'} <= names
+    inputs = {kv.key: kv.value for s in diags[-1].status if s.name == 'skirt_solver: inputs'
+              for kv in s.values}
+    assert inputs['crank_angle_received'] == '721'
+    status = [m.decode() for m in mcap_read.read_messages(mcap_path,
+                                                          [node_status.STATUS_TOPIC])]
+    values = node_status.status_values(status[0])
+    assert values['state'] == 'ready' and values['mcap_path'] == str(mcap_path)
+    # the engine matched both readers, and the engine's exit unmatched them: both logged
+    matched = [node_status.status_values(s)['publishers_matched:/engine/crank_angle']
+               for s in status]
+    assert '1' in matched and matched[-1] in ('0', '1')
+    assert node_status.status_values(status[-1])['state'] in ('ready', 'stopping')
+
+
+# -- cycle summaries: late joiners and partial cycles ------------------------------------
+
+def test_partial_first_cycle_is_flagged_and_reaches_a_late_joiner(listener, ros_context,
+                                                                  tmp_path):
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID)
+    try:
+        listener.wait_ready(node)
+        # from 360 deg: cycle 0 has the 72 steps from 360 to 715 deg; cycle 1 is whole
+        run_engine('cycles:=2', 'rate_factor:=1.0', 'start_angle_deg:=360.0',
+                   'wait_for_subscribers:=1')
+        assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
+            kv.key: kv.value for kv in d.values}.get('steps_solved') == '289', 60, node)
+        # subscribed after both summaries were published: transient local delivers them
+        late = []
+        listener.node.create_subscription(CycleSummary, '/skirt/cycle', late.append,
+                                          CYCLE_QOS)
+        assert listener.wait(lambda: len(late) >= 2, 20, node)
+    finally:
+        stop(node)
+    assert [(c.cycle, c.n_steps, c.complete) for c in late] == [(0, 72, False),
+                                                                (1, 144, True)]
+
+
+# -- identity ------------------------------------------------------------------------------
+
+def test_a_second_node_of_the_same_name_is_warned_about(listener, tmp_path):
+    first = start('skirt_ros.skirt_node', tmp_path / 'a.log', *GRID)
+    second = None
+    try:
+        listener.wait_ready(first)
+        second = start('skirt_ros.skirt_node', tmp_path / 'b.log', *GRID)
+
+        def warned():
+            return all('other node(s) named /skirt_solver' in (tmp_path / f).read_text()
+                       for f in ('a.log', 'b.log'))
+        assert listener.wait(warned, 60, second)
+
+        def identity_warn():
+            statuses = [s for s in (listener.diags[-1].status if listener.diags else ())
+                        if s.name == 'skirt_solver: identity']
+            return statuses and statuses[0].level == DiagnosticStatus.WARN and 'other node' in statuses[0].message
+        assert listener.wait(identity_warn, 10)
+    finally:
+        stop(first)
+        if second is not None:
+            stop(second)
+
+
+# -- a step that did not converge ----------------------------------------------------------
+
+def test_unconverged_step_is_published_flagged_without_film_and_diagnostics_error(
+        listener, ros_context, tmp_path):
+    states, films = [], []
+    deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    listener.node.create_subscription(SkirtState, '/skirt/state', states.append, deep)
+    listener.node.create_subscription(FilmField, '/skirt/film', films.append, deep)
+    # one coupled iteration with tolerances no step meets: no step converges
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID,
+                 'solver.max_iterations:=1', 'solver.pressure_tolerance:=1e-12',
+                 'solver.eccentricity_tolerance:=1e-12', 'diagnostics_period_s:=0.2')
+    try:
+        listener.wait_ready(node)
+        run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
+        assert listener.wait(lambda: len(states) >= 145, 60, node)
+
+        def errors():
+            # each period reports the steps that did not converge in it
+            return [s for d in listener.diags for s in d.status
+                    if s.name == 'skirt_solver: solver' and s.level == DiagnosticStatus.ERROR
+                    and 'not converged' in s.message]
+        assert listener.wait(errors, 10, node)
+        assert listener.wait(lambda: {kv.key: kv.value for kv in listener.solver_diag().values}[
+            'not_converged'] == '145', 10, node)
+        diag = listener.solver_diag()
+    finally:
+        stop(node)
+    assert len(states) == 145 and not any(s.converged for s in states)
+    assert films == []
+    values = {kv.key: kv.value for kv in diag.values}
+    assert values['not_converged'] == '145' and values['films_withheld'] == '145'
+    assert 'step at' in values['last_failure']
+
+
+# -- a subscriber that stalls --------------------------------------------------------------
+
+def test_subscriber_with_output_depth_keeps_every_state_through_a_stall(ros_context,
+                                                                        listener, tmp_path):
+    """
+    Two subscribers stall on their first state until the node has published a whole cycle.
+
+    With OUTPUT_QOS (depth 200) every one of the 145 states is kept; with rclpy's
+    default depth 10 the reader keeps its 10 newest untaken ones, whatever the writer.
+    """
+    import rclpy
+    assert OUTPUT_DEPTH > 145
+    counter = []
+    listener.node.create_subscription(SkirtState, '/skirt/state', counter.append,
+                                      QoSProfile(depth=1000,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+    stalled = {}
+    nodes = []
+    for name, qos in (('deep', OUTPUT_QOS), ('default', 10)):
+        got = stalled[name] = []
+
+        def on_state(msg, got=got):
+            got.append(msg.crank_angle_deg)
+            if len(got) == 1:   # stall until the whole cycle is out
+                end = time.monotonic() + 60
+                while len(counter) < 145 and time.monotonic() < end:
+                    time.sleep(0.01)
+                time.sleep(0.5)
+        n = rclpy.create_node(f'stalled_{name}', context=ros_context)
+        n.create_subscription(SkirtState, '/skirt/state', on_state, qos)
+        ex = SingleThreadedExecutor(context=ros_context)
+        ex.add_node(n)
+        threading.Thread(target=ex.spin, daemon=True).start()
+        nodes.append((n, ex))
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID)
+    try:
+        listener.wait_ready(node)
+        # the three readers match the node's state writer before the engine starts
+        assert listener.wait(lambda: all(n.count_publishers('/skirt/state') for n, _ in nodes),
+                             20, node)
+        time.sleep(1.0)
+        run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
+        assert listener.wait(lambda: len(counter) >= 145, 60, node)
+        assert listener.wait(lambda: len(stalled['deep']) >= 145, 20, node)
+        time.sleep(1.0)
+    finally:
+        stop(node)
+        for n, ex in nodes:
+            ex.shutdown()
+            n.destroy_node()
+    assert stalled['deep'] == [5.0 * k for k in range(144)] + [0.0]
+    assert len(stalled['default']) <= 1 + 10 + 2 < 145
