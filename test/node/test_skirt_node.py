@@ -274,6 +274,7 @@ def test_mcap_log_holds_inputs_and_everything_published(live):
     counts = {}
     for m in mcap_read.read_messages(live['mcap'], None):
         counts[m.topic] = counts.get(m.topic, 0) + 1
+    assert counts.pop('/diagnostics') >= 1 and counts.pop('/skirt/status') >= 1
     assert counts == {'/engine/crank_angle': 721, '/engine/cylinder_pressure': 721,
                       '/skirt/state': 145, '/skirt/film': 37, '/skirt/cycle': 1}
 
