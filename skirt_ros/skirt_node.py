@@ -141,9 +141,9 @@ class SkirtSolverNode(Node):
         if count > 1 and count != self._namesakes:
             self.get_logger().warning(
                 f'{count - 1} other node(s) named {self.get_fully_qualified_name()} on ROS '
-                f'domain {self.context.get_domain_id()}: their outputs mix with those of this one, and a '
-                'set_parameters call reaches whichever answers; give each a unique name '
-                '(--ros-args -r __node:=NAME) or domain')
+                f'domain {self.context.get_domain_id()}: their outputs mix with those of this '
+                'one, and a set_parameters call reaches whichever answers; give each a '
+                'unique name (--ros-args -r __node:=NAME) or domain')
         self._namesakes = count
         return max(0, count - 1)
 

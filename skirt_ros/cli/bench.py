@@ -12,6 +12,7 @@ import statistics
 import sys
 import time
 
+from skirt_ros.cli.json_output import check_json_path, STDOUT
 from skirt_ros.cli.sim import add_config_arguments, add_film_every_argument, load_case
 from skirt_ros.core import newton_kernel
 from skirt_ros.core.simulation import Simulation
@@ -25,7 +26,8 @@ def add_arguments(parser):
     parser.add_argument('--cycles', type=int, default=5,
                         help='timed cycles, each timed on its own (the figures are medians: '
                         'a shared machine is noisy)')
-    parser.add_argument('--json', metavar='PATH', help='also write the figures to PATH')
+    parser.add_argument('--json', metavar='PATH',
+                        help="also write the figures to PATH ('-': standard output only)")
     parser.add_argument('--rerun', choices=('off', 'save'), default='off',
                         help='time with the Rerun sink saving to a temporary .rrd')
     add_film_every_argument(parser, 'with --rerun save: the film fields')
@@ -56,6 +58,10 @@ def _per_step(sim, counter, steps, walls):
 def run(args):
     """Run `skirt bench`; print JSON figures and the command that produced them."""
     from threadpoolctl import threadpool_limits
+    problem = check_json_path(args.json)
+    if problem:
+        print(f'skirt bench: {problem}', file=sys.stderr)
+        return 2
     case = load_case(args, 'bench')
     if case is None:
         return 2
@@ -102,7 +108,7 @@ def run(args):
     }
     text = json.dumps(figures, indent=1)
     print(text)
-    if args.json:
+    if args.json and args.json != STDOUT:   # '-': the JSON above is on stdout already
         with open(args.json, 'w') as f:
             f.write(text + '\n')
     return 0

@@ -11,9 +11,9 @@ finest case of its study.
 """
 
 from concurrent.futures import ProcessPoolExecutor
-import json
 import sys
 
+from skirt_ros.cli.json_output import check_json_path, write_json
 from skirt_ros.cli.sim import add_config_arguments, load_case
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.runner import run_cycles
@@ -95,6 +95,10 @@ def markdown(rows):
 
 def run(args):
     """Run `skirt convergence`; print the table."""
+    problem = check_json_path(args.json)
+    if problem:
+        print(f'skirt convergence: {problem}', file=sys.stderr)
+        return 2
     case = load_case(args, 'convergence')
     if case is None:
         return 2
@@ -113,8 +117,7 @@ def run(args):
     print(table)
     print('\ncommand: skirt convergence ' + ' '.join(sys.argv[2:]))
     if args.json:
-        with open(args.json, 'w') as f:
-            json.dump(rows, f, indent=1)
+        write_json(args.json, rows)
     if args.markdown:
         with open(args.markdown, 'w') as f:
             f.write(table + '\n')

@@ -6,6 +6,7 @@ Messages go out as recorded (CDR bytes, original header stamps), at log-time
 intervals divided by --rate, with the QoS each topic was recorded with.
 """
 
+import sys
 import time
 
 from skirt_ros.io import mcap_read
@@ -154,7 +155,7 @@ def run(args):
     try:
         remaps = check_arguments(args)
     except (ValueError, mcap_read.McapReadError) as exc:
-        print(f'skirt replay: {exc}')
+        print(f'skirt replay: {exc}', file=sys.stderr)
         return 2
     rclpy.init()
     node = rclpy.create_node('skirt_replay')
@@ -168,7 +169,7 @@ def run(args):
         node.get_logger().info(f'published {n} messages from {args.log}')
         return 0
     except (ValueError, mcap_read.McapReadError) as exc:
-        print(f'skirt replay: {exc}')
+        print(f'skirt replay: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

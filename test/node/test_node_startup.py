@@ -113,8 +113,8 @@ def topic_counts(path):
 
 # -- the handshake at real time; restarts rotate the log ----------------------------------
 
-def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(listener,
-                                                                           tmp_path):
+def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(
+        listener, tmp_path):
     """Three node starts on one mcap_path: every log holds all 721 samples of its run."""
     mcap_path = tmp_path / 'run.mcap'
     digests = []
@@ -213,7 +213,8 @@ def test_a_second_node_of_the_same_name_is_warned_about(listener, tmp_path):
         def identity_warn():
             statuses = [s for s in (listener.diags[-1].status if listener.diags else ())
                         if s.name == 'skirt_solver: identity']
-            return statuses and statuses[0].level == DiagnosticStatus.WARN and 'other node' in statuses[0].message
+            return (statuses and statuses[0].level == DiagnosticStatus.WARN
+                    and 'other node' in statuses[0].message)
         assert listener.wait(identity_warn, 10)
     finally:
         stop(first)

@@ -181,17 +181,17 @@ def test_bad_arguments_are_clear_errors(log_path, capsys, args, text):
     parser = argparse.ArgumentParser()
     replay_cli.add_arguments(parser)
     assert replay_cli.run(parser.parse_args([str(log_path), *args])) == 2
-    assert text in capsys.readouterr().out
+    assert text in capsys.readouterr().err
 
 
 def test_missing_or_foreign_file_is_a_clear_error(tmp_path, capsys):
     parser = argparse.ArgumentParser()
     replay_cli.add_arguments(parser)
     assert replay_cli.run(parser.parse_args([str(tmp_path / 'none.mcap')])) == 2
-    assert 'no such file' in capsys.readouterr().out
+    assert 'no such file' in capsys.readouterr().err
     (tmp_path / 'text.mcap').write_text('not an mcap file')
     assert replay_cli.run(parser.parse_args([str(tmp_path / 'text.mcap')])) == 2
-    assert 'not an MCAP file' in capsys.readouterr().out
+    assert 'not an MCAP file' in capsys.readouterr().err
 
 
 def test_replays_a_rosbag2_directory(tmp_path, recorder):
