@@ -59,9 +59,10 @@ def start(module, log_path, *params):
 
 
 def run_engine(*params):
-    """Run the virtual engine to its end; it starts once the node and the probe listen."""
+    """Run the virtual engine to its end; it starts once the node hears it, the probe listens."""
     engine = subprocess.run(
-        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_subscribers:=2'),
+        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_subscribers:=2',
+                'wait_for_node:=true'),
         env=os.environ.copy(), capture_output=True, text=True, timeout=60)
     assert engine.returncode == 0, engine.stderr
 
