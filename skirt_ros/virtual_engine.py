@@ -12,6 +12,9 @@ the same samples as skirt_msgs/CrankPressureBlock messages of that many samples
 on /engine/crank_pressure_block instead of the two per-sample topics.
 The per-sample messages are written straight as CDR bytes (io/cdr.py): building
 and converting two messages per sample cost about 14 us each.
+With `wait_for_node` it starts only once skirt_solver's /skirt/status says its
+input readers hear every publisher of the engine's input topics (node_status.py):
+a writer that sees a reader does not mean the reader sees it.
 """
 
 import array
@@ -21,19 +24,24 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
+from skirt_ros import node_status
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
+from skirt_ros.core.pressure_model import trace_unit_warnings
 from skirt_ros.io.messages import time_from_ns
-from skirt_ros.node_params import command_line_overrides, declare, table_for
+from skirt_ros.node_params import check_command_line, command_line_overrides, declare
+from skirt_ros.node_params import ros_init_error, table_for
 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
@@ -56,6 +64,9 @@ ENGINE_NODE_PARAMETERS = (
               description='seed of the cycle-to-cycle variation'),
     Parameter('wait_for_subscribers', 0, int, 0, 1000, low_inclusive=True,
               description='start once both topics have this many subscribers'),
+    Parameter('wait_for_node', False, bool,
+              description='start once skirt_solver reports (on /skirt/status) that it is '
+                          'ready and its readers have matched every publisher of both topics'),
     Parameter('reliable', False, bool,
               description='publish reliable instead of best effort'),
     Parameter('publish_period_s', 0.001, float, 0.0, 1.0, unit='s',
@@ -107,8 +118,12 @@ class EngineSchedule:
         self._pressures = np.atleast_1d(source.pressure_pa(travelled - 720.0 * cycle))
 
 
-def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0):
-    """Return pressure_for_cycle(cycle): the model (varied per cycle) or the CSV trace."""
+def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0, warn=None):
+    """
+    Return pressure_for_cycle(cycle): the model (varied per cycle) or the CSV trace.
+
+    warn(text) is told of a trace's implausible units (bar, rad).
+    """
     if trace_path:
         if variation > 0:
             raise ConfigError('cycle_variation needs the pressure model; it is not applied '
@@ -119,6 +134,8 @@ def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0)
             raise ConfigError(f'pressure_trace_path = {trace_path!r}: {err.strerror}') from None
         except ValueError as err:
             raise ConfigError(f'pressure_trace_path: {err}') from None
+        for text in trace_unit_warnings(trace) if warn is not None else ():
+            warn(f'pressure_trace_path: {text}')
         return lambda cycle: trace
     if variation == 0:
         model = CylinderPressureModel(engine_cfg, model_cfg)
@@ -149,7 +166,8 @@ class VirtualEngine(Node):
             engine_cfg.speed_rpm, values['resolution_deg'], values['start_angle_deg'],
             values['cycles'], pressure_source(engine_cfg, model_cfg,
                                               values['pressure_trace_path'],
-                                              values['cycle_variation'], values['seed']))
+                                              values['cycle_variation'], values['seed'],
+                                              warn=self.get_logger().warning))
         reliability = (ReliabilityPolicy.RELIABLE if values['reliable']
                        else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
@@ -163,6 +181,10 @@ class VirtualEngine(Node):
             self._input_publishers = (self.crank_pub, self.pressure_pub)
         self._crank_cdr = crank_angle_writer('crankshaft')
         self._pressure_cdr = fluid_pressure_writer('cylinder')
+        self.node_status = None
+        if values['wait_for_node']:
+            self.create_subscription(DiagnosticStatus, node_status.STATUS_TOPIC,
+                                     self._on_node_status, node_status.STATUS_QOS)
         self.rate_factor = values['rate_factor']
         self.published = 0
         self.done = False
@@ -171,9 +193,19 @@ class VirtualEngine(Node):
         self._t0_ns = None
         self._timer = self.create_timer(values['publish_period_s'], self._tick)
 
+    def _on_node_status(self, msg):
+        self.node_status = msg
+
     def _ready(self):
+        """Tell whether the subscribers (and with wait_for_node, the node) hear us."""
         want = self.values['wait_for_subscribers']
-        return all(pub.get_subscription_count() >= want for pub in self._input_publishers)
+        if not all(pub.get_subscription_count() >= want for pub in self._input_publishers):
+            return False
+        if not self.values['wait_for_node']:
+            return True
+        topics = (BLOCK_TOPIC,) if self.block_samples else (CRANK_TOPIC, PRESSURE_TOPIC)
+        counts = {topic: self.count_publishers(topic) for topic in topics}
+        return node_status.inputs_matched(self.node_status, counts)
 
     def _tick(self):
         """Publish every sample due by now."""
@@ -229,7 +261,15 @@ class VirtualEngine(Node):
 def main(args=None):
     """Run the virtual engine until stopped or until its cycles are published."""
     argv = sys.argv if args is None else args
-    rclpy.init(args=args)
+    try:
+        check_command_line(argv, 'virtual_engine')
+        rclpy.init(args=args)
+    except ConfigError as err:
+        print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
+        return 2
+    except _rclpy.RCLError as err:
+        print(f'virtual_engine: {ros_init_error(err)}', file=sys.stderr, flush=True)
+        return 2
     node = None
     rc = 0
     try:
@@ -242,7 +282,7 @@ def main(args=None):
                                    f'({rate:.0f} per s per topic); exiting')
             time.sleep(0.5)  # let best-effort samples in flight reach the subscribers
     except ConfigError as err:
-        print(f'virtual_engine: {err}', flush=True)
+        print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
         rc = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

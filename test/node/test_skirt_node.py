@@ -59,9 +59,10 @@ def start(module, log_path, *params):
 
 
 def run_engine(*params):
-    """Run the virtual engine to its end; it starts once the node and the probe listen."""
+    """Run the virtual engine to its end; it starts once the node hears it, the probe listens."""
     engine = subprocess.run(
-        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_subscribers:=2'),
+        ros_cmd('skirt_ros.virtual_engine', *params, 'wait_for_subscribers:=2',
+                'wait_for_node:=true'),
         env=os.environ.copy(), capture_output=True, text=True, timeout=60)
     assert engine.returncode == 0, engine.stderr
 
@@ -299,6 +300,7 @@ def test_mcap_log_holds_inputs_and_everything_published(live):
     counts = {}
     for m in mcap_read.read_messages(live['mcap'], None):
         counts[m.topic] = counts.get(m.topic, 0) + 1
+    assert counts.pop('/diagnostics') >= 1 and counts.pop('/skirt/status') >= 1
     assert counts == {'/engine/crank_angle': 721, '/engine/cylinder_pressure': 721,
                       '/skirt/state': 145, '/skirt/film': 37, '/skirt/cycle': 1}
 
