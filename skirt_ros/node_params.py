@@ -13,6 +13,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter as RosParameter
 
 from skirt_ros.core.config import ConfigError, Parameter, PARAMETERS
+from skirt_ros.io.config_file import nearest_key_hint
 from skirt_ros.io.config_file import parse_override
 
 # Parameters of the skirt_solver node that are not simulation settings.
@@ -45,6 +46,12 @@ SOLVER_NODE_PARAMETERS = (
               description='Rerun view: off, save (.rrd file), serve, connect or spawn'),
     Parameter('rerun_target', '', str,
               description='Rerun target: .rrd path (save), URL (connect), host:port (serve)'),
+    Parameter('frame_id', 'piston', str,
+              description='header.frame_id of the published state, film, cycle and image '
+                          'messages (the piston frame of the bench TF tree)'),
+    Parameter('film_images', True, bool,
+              description='also publish each film field as sensor_msgs/Image (32FC1, SI units) '
+                          'on skirt/film_image/<field>, thinned like skirt/film'),
     Parameter('diagnostics_period_s', 1.0, float, 0.0, 60.0, unit='s',
               description='period of /diagnostics'),
     Parameter('warn_throttle_s', 5.0, float, 0.0, 3600.0, unit='s', low_inclusive=True,
@@ -134,4 +141,27 @@ def command_line_overrides(argv, params):
             if types[name] is list:
                 value = [float(v) for v in value]
             out.append(RosParameter(name, value=value))
+    return out
+
+
+# Declared by rclpy itself on every node, so never a typo.
+_RCLPY_KEYS = ('use_sim_time', 'start_type_description_service')
+
+
+def unknown_parameter_warnings(node):
+    """
+    Return one warning per params-file or -p key that node did not declare.
+
+    rclpy ignores such a key silently, so a typo (grid.n_axal) would run on the
+    default; each warning names the nearest declared key, as `skirt sim --set` does.
+    Call after declaring every parameter.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})   # rclpy: params file and -p
+    declared = sorted(node.get_parameters_by_prefix(''))
+    out = []
+    for key in sorted(overrides):
+        if node.has_parameter(key) or key in _RCLPY_KEYS or key.startswith('qos_overrides.'):
+            continue
+        out.append(f'parameter {key!r} is not a parameter of {node.get_name()} and is '
+                   f'ignored{nearest_key_hint(key, declared)}')
     return out

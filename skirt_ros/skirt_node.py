@@ -1,11 +1,13 @@
 """
 Node skirt_solver: the piston-skirt solver stepped live by crank angle and pressure.
 
-Subscribes /engine/crank_angle (skirt_msgs/CrankAngle) and /engine/cylinder_pressure
-(sensor_msgs/FluidPressure) best effort; publishes /skirt/state every step,
-/skirt/film every film_every_n_steps steps and /skirt/cycle every cycle (reliable,
-depth 10), and /diagnostics. Callbacks only validate and queue (stepping.py holds
-the bad-input policy); the solver runs in a worker thread (solver_worker.py).
+Subscribes engine/crank_angle (skirt_msgs/CrankAngle) and engine/cylinder_pressure
+(sensor_msgs/FluidPressure) best effort; publishes skirt/state every step,
+skirt/film (and skirt/film_image/<field>, sensor_msgs/Image) every
+film_every_n_steps steps and skirt/cycle every cycle (reliable, depth 10), and
+/diagnostics. Names are relative (skirt_ros/topics.py): a namespace moves them all.
+Callbacks only validate and queue (stepping.py holds the bad-input policy); the
+solver runs in a worker thread (solver_worker.py).
 """
 
 import sys
@@ -19,24 +21,26 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure
+from sensor_msgs.msg import Image
 from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
 
 from skirt_ros import node_diagnostics
+from skirt_ros import topics
+from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.core.results import FIELD_ARRAY_NAMES
 from skirt_ros.core.simulation import Simulation
+from skirt_ros.io import film_image
 from skirt_ros.io import messages
+from skirt_ros.io.config_file import default_config_dir
 from skirt_ros.io.config_file import load_oils
 from skirt_ros.node_params import command_line_overrides, declare, SOLVER_NODE_PARAMETERS
+from skirt_ros.node_params import unknown_parameter_warnings
 from skirt_ros.solver_worker import SolverWorker
 from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
-STATE_TOPIC = '/skirt/state'
-FILM_TOPIC = '/skirt/film'
-CYCLE_TOPIC = '/skirt/cycle'
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 # One callback takes at most this many queued samples, so the other topic is served too.
@@ -53,9 +57,12 @@ class SkirtSolverNode(Node):
         super().__init__('skirt_solver',
                          parameter_overrides=command_line_overrides(argv, table))
         self.oils = load_oils()
+        self.get_logger().info(f'package configuration: {default_config_dir()}')
         oil_choices = oil_name_parameter(self.oils).choices
         values = declare(self, PARAMETERS, choices={'oil.name': oil_choices})
         self.settings = declare(self, SOLVER_NODE_PARAMETERS)
+        for text in unknown_parameter_warnings(self):
+            self.get_logger().warning(text)
         self.config = SimConfig.from_flat(values, self.oils)
         s = self.settings
         try:
@@ -70,12 +77,20 @@ class SkirtSolverNode(Node):
         self.steps_published = 0
         self.mcap = self._open_mcap(s['mcap_path'])
         self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
-        self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
-        self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
-        self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, OUTPUT_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.state_pub = self.create_publisher(SkirtState, topics.STATE, OUTPUT_QOS)
+        self.film_pub = self.create_publisher(FilmField, topics.FILM, OUTPUT_QOS)
+        self.cycle_pub = self.create_publisher(CycleSummary, topics.CYCLE, OUTPUT_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        self.image_pubs = {}
+        if s['film_images']:
+            self.image_pubs = {name: self.create_publisher(Image, topics.film_image(name),
+                                                           OUTPUT_QOS)
+                               for name in FIELD_ARRAY_NAMES}
         self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
         # Load (or compile) the solver's kernels now, not on the first step at the bench.
+        if not kernels_cached():
+            self.get_logger().info('compiling the solver kernels once, about 2 min (numba '
+                                   'caches them; a colcon build or make setup does it ahead)')
         seconds = load_kernels()
         self.get_logger().info(f'solver kernels ready in {seconds:.1f} s')
         self.worker = SolverWorker(Simulation.from_config(self.config), self.queue, self._publish,
@@ -83,9 +98,9 @@ class SkirtSolverNode(Node):
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.BEST_EFFORT)
         self.crank_sub = self.create_subscription(
-            CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True)
+            CrankAngle, topics.CRANK_ANGLE, self._on_crank, input_qos, raw=True)
         self.pressure_sub = self.create_subscription(
-            FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True)
+            FluidPressure, topics.CYLINDER_PRESSURE, self._on_pressure, input_qos, raw=True)
         self._rejected_seen = {}
         self._last_warn = {}
         self._diag = {'t': time.monotonic(), 'received': {}, 'rejected': {},
@@ -106,7 +121,8 @@ class SkirtSolverNode(Node):
         from skirt_ros.io.mcap_log import McapLogger
         from skirt_ros.io.offline import register_topics
         logger = McapLogger(path)
-        register_topics(logger, with_inputs=self.settings['mcap_log_inputs'])
+        register_topics(logger, with_inputs=self.settings['mcap_log_inputs'],
+                        resolve=self.resolve_topic_name)
         self.get_logger().info(f'logging to {path}')
         return logger
 
@@ -149,13 +165,13 @@ class SkirtSolverNode(Node):
     def _crank_sample(self, data):
         msg = deserialize_message(data, CrankAngle)
         stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(CRANK_TOPIC, data, stamp_ns)
+        self._log_input(self.crank_sub.topic_name, data, stamp_ns)
         self._queue(self.stepper.add_crank(stamp_ns, msg.angle_deg, msg.speed_rpm))
 
     def _pressure_sample(self, data):
         msg = deserialize_message(data, FluidPressure)
         stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(PRESSURE_TOPIC, data, stamp_ns)
+        self._log_input(self.pressure_sub.topic_name, data, stamp_ns)
         self._queue(self.stepper.add_pressure(stamp_ns, msg.fluid_pressure))
 
     def _log_input(self, topic, data, stamp_ns):
@@ -191,18 +207,25 @@ class SkirtSolverNode(Node):
         now_ns = time.time_ns()
         film = self.steps_published % self.film_every_n_steps == 0
         self.steps_published += 1
-        out = [(STATE_TOPIC, self.state_pub, messages.step_to_state_msg(result, stamp))]
+        frame_id = self.settings['frame_id']
+        out = [(self.state_pub, messages.step_to_state_msg(result, stamp, frame_id))]
         if film:
-            out.append((FILM_TOPIC, self.film_pub, messages.step_to_film_msg(result, stamp)))
+            out.append((self.film_pub, messages.step_to_film_msg(result, stamp, frame_id)))
         if summary is not None:
-            out.append((CYCLE_TOPIC, self.cycle_pub, messages.cycle_to_msg(summary, stamp)))
-        for topic, pub, msg in out:
+            out.append((self.cycle_pub, messages.cycle_to_msg(summary, stamp, frame_id)))
+        for pub, msg in out:
             try:
                 pub.publish(msg)
             except Exception:  # noqa: B902 rclpy raises RCLError once shut down
                 return
             if self.mcap is not None:
-                self.mcap.write(topic, msg, now_ns, request.stamp_ns)
+                self.mcap.write(pub.topic_name, msg, now_ns, request.stamp_ns)
+        if film and self.image_pubs:
+            for name, image in film_image.film_images(result, stamp, frame_id).items():
+                try:
+                    self.image_pubs[name].publish(image)
+                except Exception:  # noqa: B902 rclpy raises RCLError once shut down
+                    return
         if self.rerun is not None:
             self.rerun.log_step(result, request.stamp_ns)
             if summary is not None:

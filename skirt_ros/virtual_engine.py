@@ -23,13 +23,13 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle
 
+from skirt_ros import topics
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.io.messages import time_from_ns
 from skirt_ros.node_params import command_line_overrides, declare, table_for
+from skirt_ros.node_params import unknown_parameter_warnings
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
 
 ENGINE_NODE_PARAMETERS = (
     Parameter('resolution_deg', 1.0, float, 0.0, 90.0, unit='deg',
@@ -130,6 +130,8 @@ class VirtualEngine(Node):
             argv, table + ENGINE_NODE_PARAMETERS))
         values = declare(self, table)
         values.update(declare(self, ENGINE_NODE_PARAMETERS))
+        for text in unknown_parameter_warnings(self):
+            self.get_logger().warning(text)
         self.values = values
         engine_cfg = EngineConfig.from_flat(values)
         model_cfg = PressureModelConfig.from_flat(values)
@@ -141,8 +143,8 @@ class VirtualEngine(Node):
         reliability = (ReliabilityPolicy.RELIABLE if values['reliable']
                        else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
-        self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
-        self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+        self.crank_pub = self.create_publisher(CrankAngle, topics.CRANK_ANGLE, qos)
+        self.pressure_pub = self.create_publisher(FluidPressure, topics.CYLINDER_PRESSURE, qos)
         self.rate_factor = values['rate_factor']
         self.published = 0
         self.done = False

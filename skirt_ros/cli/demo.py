@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 
+from skirt_ros import topics
 from skirt_ros.core.config import ConfigError
 from skirt_ros.processes import reserve_domain_id, stop_process
 
@@ -144,7 +145,7 @@ def _run_processes(params_file, node_params, engine_params, domain_id, cycles, t
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node('skirt_demo', context=context)
     summaries = []
-    node.create_subscription(CycleSummary, '/skirt/cycle',
+    node.create_subscription(CycleSummary, topics.CYCLE,
                              lambda m: summaries.append(cycle_msg_to_summary(m)),
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     executor = SingleThreadedExecutor(context=context)

@@ -8,10 +8,12 @@ intervals divided by --rate, with the QoS each topic was recorded with.
 
 import time
 
+from skirt_ros import topics
 from skirt_ros.io import mcap_read
 
-DEFAULT_TOPICS = ('/engine/crank_angle', '/engine/cylinder_pressure')
+DEFAULT_TOPICS = tuple(topics.absolute(name) for name in topics.INPUTS)
 NS_PER_S = 1_000_000_000
+DEFAULT_CLOCK_HZ = 100.0
 _SLEEP_SLICE_S = 0.05
 
 
@@ -29,6 +31,11 @@ def add_arguments(parser):
                         help='play only S seconds of the log (after --start)')
     parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS),
                         help='recorded topics to publish [default: the engine inputs]')
+    parser.add_argument('--clock', type=float, default=DEFAULT_CLOCK_HZ, metavar='HZ',
+                        help=f'publish the log time on {topics.CLOCK} (rosgraph_msgs/Clock) '
+                             'at most HZ times per second of wall time, as ros2 bag play '
+                             '--clock does, for nodes run with use_sim_time:=true; 0 = off '
+                             f'[default {DEFAULT_CLOCK_HZ:g}]')
     parser.add_argument('--wait-subscribers', type=float, default=2.0, metavar='S',
                         help='wait up to S seconds for a subscriber on every topic')
     parser.add_argument('--delay', type=float, default=0.5, metavar='S',
@@ -67,7 +74,7 @@ class Replayer:
     """Publishes a log's messages from a node; `run()` blocks until done or shutdown."""
 
     def __init__(self, node, path, *, topics=DEFAULT_TOPICS, rate=1.0, remaps=None,
-                 start_s=0.0, duration_s=None, loop=False):
+                 start_s=0.0, duration_s=None, loop=False, clock_hz=0.0):
         if rate <= 0:
             raise ValueError(f'--rate {rate}: must be > 0')
         if start_s < 0 or (duration_s is not None and duration_s <= 0):
@@ -93,6 +100,13 @@ class Replayer:
         self.end_ns = None if duration_s is None else \
             self.start_ns + int(round(duration_s * NS_PER_S))
         self.published = 0
+        self.clock = None
+        if clock_hz > 0:
+            from rclpy.qos import QoSProfile
+            from rosgraph_msgs.msg import Clock
+            self.clock = ClockPublisher(node.create_publisher(Clock, topics.CLOCK,
+                                                              QoSProfile(depth=1)),
+                                        1.0 / clock_hz)
 
     def _messages(self, start_ns, end_ns):
         return mcap_read.read_messages(self.path, self.topics, start_ns, end_ns)
@@ -106,29 +120,65 @@ class Replayer:
             time.sleep(0.01)
         return all(p.get_subscription_count() > 0 for p in self.publishers.values())
 
-    def _sleep_until(self, t_s):
+    def _sleep_until(self, t_s, wall0, log0_ns):
+        """Sleep until monotonic t_s; the clock goes on meanwhile (wall0 ~ log0_ns)."""
         while self.node.context.ok():
-            left = t_s - time.monotonic()
+            now = time.monotonic()
+            left = t_s - now
             if left <= 0:
                 return True
-            time.sleep(min(left, _SLEEP_SLICE_S))
+            if self.clock is not None:
+                self.clock.tick(log0_ns + int((now - wall0) * self.rate * NS_PER_S))
+            time.sleep(min(left, _SLEEP_SLICE_S, self.clock.period_s if self.clock else 1.0))
         return False
 
     def run(self):
         """Publish (looping if asked); return the number of messages published."""
         while True:
             wall0 = None    # set at the first message, after the log is opened
+            last_ns = None
+            if self.clock is not None:
+                self.clock.last_ns = -1     # a loop starts the clock over
             for msg in self._messages(self.start_ns, self.end_ns):
                 offset_s = (msg.log_time_ns - self.start_ns) / NS_PER_S / self.rate
                 if wall0 is None:
                     wall0 = time.monotonic() - offset_s
                 due = wall0 + offset_s
-                if not self._sleep_until(due):
+                if not self._sleep_until(due, wall0, self.start_ns):
                     return self.published
+                if self.clock is not None:
+                    self.clock.tick(msg.log_time_ns)
                 self.publishers[msg.topic].publish(msg.data)
                 self.published += 1
+                last_ns = msg.log_time_ns
+            if self.clock is not None and last_ns is not None:
+                self.clock.tick(last_ns, force=True)   # the log's last time, not throttled
             if not self.loop or not self.node.context.ok():
                 return self.published
+
+
+class ClockPublisher:
+    """Publishes rosgraph_msgs/Clock: a log time at most once per period_s of wall time."""
+
+    def __init__(self, publisher, period_s):
+        self.publisher, self.period_s = publisher, period_s
+        self.last_wall = None
+        self.last_ns = -1
+        self.published = 0
+
+    def tick(self, log_time_ns, force=False):
+        """Publish log_time_ns if time moved forward and the period is over (or force)."""
+        from rosgraph_msgs.msg import Clock
+
+        from skirt_ros.io.messages import time_from_ns
+        now = time.monotonic()
+        throttled = (not force and self.last_wall is not None
+                     and now - self.last_wall < self.period_s)
+        if log_time_ns <= self.last_ns or throttled:
+            return
+        self.publisher.publish(Clock(clock=time_from_ns(log_time_ns)))
+        self.last_wall, self.last_ns = now, log_time_ns
+        self.published += 1
 
 
 def check_arguments(args):
@@ -138,6 +188,8 @@ def check_arguments(args):
         raise ValueError(f'--rate {args.rate}: must be > 0')
     if args.start < 0 or (args.duration is not None and args.duration <= 0):
         raise ValueError('--start must be >= 0 and --duration > 0 [s]')
+    if not 0 <= args.clock <= 10000:
+        raise ValueError(f'--clock {args.clock}: must be 0 (off) to 10000 Hz')
     recorded = mcap_read.read_topics(args.log)
     missing = [t for t in args.topics if t not in recorded]
     if missing:
@@ -160,7 +212,8 @@ def run(args):
     node = rclpy.create_node('skirt_replay')
     try:
         replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
-                            start_s=args.start, duration_s=args.duration, loop=args.loop)
+                            start_s=args.start, duration_s=args.duration, loop=args.loop,
+                            clock_hz=args.clock)
         if not replayer.wait_for_subscribers(args.wait_subscribers):
             node.get_logger().warning('not every topic has a subscriber; publishing anyway')
         time.sleep(max(0.0, args.delay))

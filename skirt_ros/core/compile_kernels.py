@@ -2,15 +2,21 @@
 Compile the numba kernels once and leave them in numba's on-disk cache.
 
 The first call of a kernel compiles it (about two minutes for the coupled
-Newton on this machine); `make setup` runs this module so that no node, test
-or demo pays for it, and two processes never compile the same kernel at once.
-Usage: python -m skirt_ros.core.compile_kernels
+Newton on this machine); `make setup` and a colcon build (setup.py's install
+command) run this module so that no node, test or demo pays for it, and two
+processes never compile the same kernel at once.
+Usage: python -m skirt_ros.core.compile_kernels [--require-under DIR]
 """
 
+import argparse
+import os
+import sys
 import time
 
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.simulation import Simulation
+
+KERNEL_MODULES = ('contact', 'land_kernel', 'newton_kernel', 'step_kernels', 'substep_kernel')
 
 
 def load_kernels():
@@ -28,8 +34,43 @@ def load_kernels():
     return time.perf_counter() - t0
 
 
-def main():
+def kernels_cached():
+    """
+    Return whether numba's on-disk cache holds every cached kernel of the core.
+
+    True: loading takes about a second; False: at least one kernel compiles
+    (minutes); None: numba's cache could not be inspected (its layout is private).
+    A stale entry (the source changed since) counts as missing, as numba treats it.
+    """
+    import importlib
+
+    try:
+        from numba.core.registry import CPUDispatcher
+        for name in KERNEL_MODULES:
+            module = importlib.import_module(f'skirt_ros.core.{name}')
+            for obj in vars(module).values():
+                cache = getattr(obj, '_cache', None) if isinstance(obj, CPUDispatcher) else None
+                if cache is not None and hasattr(cache, '_cache_file') and \
+                        not cache._cache_file._load_index():
+                    return False
+    except Exception:  # noqa: B902 numba's private cache API may change under us
+        return None
+    return True
+
+
+def main(argv=None):
     """Compile (or load) the kernels and say how long it took."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--require-under', metavar='DIR',
+                        help='fail unless the skirt_ros imported is the one under DIR '
+                             '(so an install compiles its own copy)')
+    args = parser.parse_args(argv)
+    if args.require_under:
+        here = os.path.realpath(__file__)
+        if not here.startswith(os.path.realpath(args.require_under) + os.sep):
+            print(f'skirt_ros: compile_kernels imported {here}, not the copy under '
+                  f'{args.require_under}', file=sys.stderr)
+            return 1
     print(f'skirt_ros: numba kernels ready in {load_kernels():.1f} s')
     return 0
 

@@ -32,10 +32,24 @@ _Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456
 
 
 def default_config_dir():
-    """Installed share/skirt_ros/config if present, else the source tree's config/."""
-    installed = Path(sys.prefix) / 'share' / 'skirt_ros' / 'config'
-    if (installed / 'skirt.yaml').is_file():
-        return installed
+    """
+    Return the directory of the packaged skirt.yaml and oils.yaml.
+
+    As ROS packages find their data: share/skirt_ros/config of the ament index
+    (AMENT_PREFIX_PATH: a colcon install, /opt/ros, the venv), whatever the
+    interpreter; then the interpreter's own share/ (the venv without
+    AMENT_PREFIX_PATH); then the source tree's config/.
+    """
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('skirt_ros')) / 'config')
+    except (ImportError, KeyError, OSError, ValueError):   # no index, or not in it
+        pass
+    candidates.append(Path(sys.prefix) / 'share' / 'skirt_ros' / 'config')
+    for directory in candidates:
+        if (directory / 'skirt.yaml').is_file():
+            return directory
     return Path(__file__).resolve().parents[2] / 'config'
 
 
@@ -119,6 +133,12 @@ def parse_override(text):
     return key, value
 
 
+def nearest_key_hint(key, known):
+    """Return "; did you mean 'KEY'?" for the known key nearest to key, or ''."""
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    return f'; did you mean {close[0]!r}?' if close else ''
+
+
 def apply_overrides(flat, overrides):
     """Return a copy of flat with each 'key=value' of overrides applied; unknown keys refused."""
     out = dict(flat)
@@ -126,9 +146,8 @@ def apply_overrides(flat, overrides):
     for text in overrides:
         key, value = parse_override(text)
         if key not in known:
-            close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-            hint = f'; did you mean {close[0]!r}?' if close else ''
-            raise ConfigError(f'override {text!r}: unknown configuration key {key!r}{hint}')
+            raise ConfigError(f'override {text!r}: unknown configuration key {key!r}'
+                              f'{nearest_key_hint(key, known)}')
         out[key] = value
     return out
 

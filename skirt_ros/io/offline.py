@@ -11,15 +11,16 @@ live node adds its solver lag); publish time = the step's stamp.
 
 from dataclasses import dataclass
 
+from skirt_ros import topics
 from skirt_ros.io import mcap_read
 from skirt_ros.stepping import CrankStepper
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
-STATE_TOPIC = '/skirt/state'
-FILM_TOPIC = '/skirt/film'
-CYCLE_TOPIC = '/skirt/cycle'
-DIAGNOSTICS_TOPIC = '/diagnostics'
+# The live node's topics in the root namespace, as logs record them.
+CRANK_TOPIC = topics.absolute(topics.CRANK_ANGLE)
+PRESSURE_TOPIC = topics.absolute(topics.CYLINDER_PRESSURE)
+STATE_TOPIC = topics.absolute(topics.STATE)
+FILM_TOPIC = topics.absolute(topics.FILM)
+CYCLE_TOPIC = topics.absolute(topics.CYCLE)
 
 
 @dataclass(frozen=True)
@@ -72,21 +73,27 @@ def offline_steps(simulation, samples, stepper=None):
             yield sample, request, result, simulation.pop_cycle_summary()
 
 
-def register_topics(logger, with_inputs=True, with_diagnostics=False):
-    """Register the live node's topics (and QoS) with an McapLogger."""
+def register_topics(logger, with_inputs=True, with_diagnostics=False, resolve=topics.absolute):
+    """
+    Register the live node's topics (and QoS) with an McapLogger.
+
+    resolve(relative name) gives the recorded name: the root namespace by default, a
+    node's Node.resolve_topic_name for its namespace and remappings.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import qos_profile_sensor_data, QoSProfile
     from sensor_msgs.msg import FluidPressure
     from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
     if with_inputs:
-        logger.register(CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
-        logger.register(PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
+        logger.register(resolve(topics.CRANK_ANGLE), CrankAngle, qos_profile_sensor_data)
+        logger.register(resolve(topics.CYLINDER_PRESSURE), FluidPressure,
+                        qos_profile_sensor_data)
     output_qos = QoSProfile(depth=10)
-    logger.register(STATE_TOPIC, SkirtState, output_qos)
-    logger.register(FILM_TOPIC, FilmField, output_qos)
-    logger.register(CYCLE_TOPIC, CycleSummary, output_qos)
+    logger.register(resolve(topics.STATE), SkirtState, output_qos)
+    logger.register(resolve(topics.FILM), FilmField, output_qos)
+    logger.register(resolve(topics.CYCLE), CycleSummary, output_qos)
     if with_diagnostics:
-        logger.register(DIAGNOSTICS_TOPIC, DiagnosticArray, output_qos)
+        logger.register(topics.DIAGNOSTICS, DiagnosticArray, output_qos)
 
 
 def write_offline_outputs(logger, steps, samples_logged=(), *, film_every_n_steps=1,

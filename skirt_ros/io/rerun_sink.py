@@ -25,10 +25,12 @@ from rerun.chunk import Chunk
 
 from skirt_ros.core.results import CYCLE_SCALAR_NAMES, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES
 from skirt_ros.io.rerun_blueprint import (
-    CYCLE_LOG_PATH, CYCLE_ROOT, default_blueprint, FILM_ROOT, SKIRT_MESH_PATH, STATE_ROOT)
+    CRANK_IN_CYCLE_TIMELINE, CRANK_TIMELINE, CYCLE_CHART_ROOT, CYCLE_CHARTS, CYCLE_LOG_PATH,
+    CYCLE_ROOT, default_blueprint, FILM_DISPLAY, FILM_ROOT, OVERLAID_FIELDS, SKIRT_MESH_PATH,
+    STATE_BY_CYCLE_ROOT, STATE_ROOT)
+from skirt_ros.io.rerun_geometry import film_view_entities, FilmLayout, skirt_eye, skirt_mesh
 
 MODES = ('off', 'save', 'serve', 'connect', 'spawn')
-CRANK_TIMELINE = 'crank_angle'   # cycle * 720 + crank_angle_deg, whole degrees
 CYCLE_TIMELINE = 'cycle'
 ROS_TIMELINE = 'ros_time'        # the step's ROS time, when the caller gives one
 DEG_PER_CYCLE = 720
@@ -51,9 +53,11 @@ DEFAULT_SERVE = ('127.0.0.1', 9876, 9090)   # bind address, gRPC port, web viewe
 DEFAULT_CONNECT_URL = 'rerun+http://127.0.0.1:9876/proxy'
 DEFAULT_SKIRT_RADIUS_M = 0.0415             # bore / 2 of config/skirt.yaml
 _BYTES = pa.list_(pa.field('item', pa.uint8(), nullable=False))   # rerun's ImageBuffer
-# Low-to-high pressure colours of the 3-D skirt (RGB 0-255), interpolated to 256 entries.
+# Low-to-high pressure colours of the 3-D skirt (RGB 0-255), interpolated to 256 entries:
+# light grey-blue at no pressure, so the lit surface reads; red at the top of the range.
 _MESH_COLOR_ANCHORS = np.array(
-    [[20, 20, 90], [40, 90, 200], [60, 200, 200], [240, 230, 60], [220, 40, 30]], float)
+    [[205, 215, 230], [110, 170, 235], [60, 200, 200], [240, 230, 60], [220, 40, 30]], float)
+CYCLE_CHART_LENGTH = 50      # cycles shown in the per-cycle bar charts (the latest ones)
 
 
 def parse_serve_target(target):
@@ -105,6 +109,11 @@ def check_port_free(host, port):
 def crank_angle_index(cycle, crank_angle_deg):
     """Cumulative crank angle of the crank_angle timeline [whole deg]: cycle * 720 + angle."""
     return int(round(cycle * DEG_PER_CYCLE + crank_angle_deg))
+
+
+def crank_angle_in_cycle_index(crank_angle_deg):
+    """Crank angle of the crank_angle_in_cycle timeline [whole deg], 0 to 720 (its end)."""
+    return int(round(crank_angle_deg))
 
 
 def pressure_colors(pressure_pa, value_range):
@@ -167,8 +176,9 @@ class RerunSink:
         self._web_viewer = None      # rerun --serve-web child process (serve mode)
         self._remove_on_close = None
         self._get_scalars = operator.attrgetter(*STATE_SCALAR_NAMES)
-        # Batch buffers: rows of (crank_angle, cycle, ros_time ns), scalars and fields.
-        self._times = np.zeros((self.batch_steps, 3), np.int64)
+        # Batch buffers: rows of (crank_angle, cycle, ros_time ns, crank_angle_in_cycle),
+        # scalars and fields (in display units, FILM_DISPLAY).
+        self._times = np.zeros((self.batch_steps, 4), np.int64)
         self._scalars = np.zeros((self.batch_steps, len(STATE_SCALAR_NAMES)))
         self._n_rows = 0
         self._has_ros_time = False
@@ -180,8 +190,13 @@ class RerunSink:
             _data_field(f'{STATE_ROOT}/{n}', 'Scalars', 'scalars', 'Scalar',
                         pa.list_(pa.float64())) for n in STATE_SCALAR_NAMES]
         self._image_fields = [
-            _data_field(f'{FILM_ROOT}/{n}', 'DepthImage', 'buffer', 'ImageBuffer',
+            _data_field(film_image_path(n), 'DepthImage', 'buffer', 'ImageBuffer',
                         pa.list_(_BYTES)) for n in FIELD_ARRAY_NAMES]
+        self._display_factors = [FILM_DISPLAY[n][1] for n in FIELD_ARRAY_NAMES]
+        self._overlay_columns = [STATE_SCALAR_NAMES.index(n) for n in OVERLAID_FIELDS]
+        self._overlay_cycles = set()
+        self._cycle_history = []
+        self._blueprint_sent = False
         self._mesh_field = _data_field(SKIRT_MESH_PATH, 'Mesh3D', 'vertex_colors', 'Color',
                                        pa.list_(pa.uint32()))
         self._log_static()
@@ -243,13 +258,15 @@ class RerunSink:
         times[0] = crank_angle_index(result.cycle, result.crank_angle_deg)
         times[1] = result.cycle
         times[2] = ros_time_ns if has_ros_time else 0
+        times[3] = crank_angle_in_cycle_index(result.crank_angle_deg)
         self._scalars[i] = self._get_scalars(result)
         self._n_rows += 1
         if with_fields:
             j = self._n_field_rows
             self._field_times[j] = times
-            for k, name in enumerate(FIELD_ARRAY_NAMES):
-                self._fields[k, j] = getattr(result, name)   # float64 -> float32 copy
+            for k, name in enumerate(FIELD_ARRAY_NAMES):   # SI float64 -> display float32
+                np.multiply(getattr(result, name), self._display_factors[k],
+                            out=self._fields[k, j], casting='unsafe')
             self._n_field_rows += 1
         self.steps_logged += 1
         if (self._n_rows == self.batch_steps
@@ -257,17 +274,30 @@ class RerunSink:
             self.flush()
 
     def log_cycle(self, summary):
-        """Log one CycleSummary: points on the cycle timeline and a text line."""
+        """
+        Log one CycleSummary: points, a text line and the per-cycle bar charts.
+
+        At the cycle's end on crank_angle, at its number on cycle, and at 0 on
+        crank_angle_in_cycle, so the latest charts show wherever the cursor is in a cycle.
+        """
         self.flush()
         rec = self.recording
         rec.set_time(CYCLE_TIMELINE, sequence=int(summary.cycle))
         rec.set_time(CRANK_TIMELINE, sequence=(int(summary.cycle) + 1) * DEG_PER_CYCLE)
+        rec.set_time(CRANK_IN_CYCLE_TIMELINE, sequence=0)
         for name in CYCLE_SCALAR_NAMES:
             rec.log(f'{CYCLE_ROOT}/{name}', rr.Scalars(float(getattr(summary, name))))
         rec.log(CYCLE_LOG_PATH, rr.TextLog(cycle_text(summary), level='INFO'))
+        self._cycle_history = (self._cycle_history + [summary])[-CYCLE_CHART_LENGTH:]
+        cycles = np.array([s.cycle for s in self._cycle_history], np.float64)
+        for name, entity, factor, _ in CYCLE_CHARTS:
+            values = np.array([getattr(s, name) for s in self._cycle_history]) * factor
+            rec.log(f'{CYCLE_CHART_ROOT}/{entity}', rr.BarChart(values, abscissa=cycles))
 
     def flush(self):
         """Send the buffered steps to the recording."""
+        if not self._blueprint_sent and self._n_rows:   # steps without film fields
+            self._send_blueprint()
         if self._n_rows:
             self._send_rows(self._n_rows)
         if self._n_field_rows:
@@ -277,6 +307,8 @@ class RerunSink:
     def close(self):
         """Flush, finish the recording (an .rrd gets its footer) and stop the web viewer."""
         self.flush()
+        if not self._blueprint_sent:
+            self._send_blueprint()
         self.recording.flush()
         self.recording.disconnect()
         if self._web_viewer is not None:
@@ -289,18 +321,26 @@ class RerunSink:
 
     def _log_static(self):
         rec = self.recording
-        rec.send_blueprint(default_blueprint(self.value_ranges, CRANK_TIMELINE))
         for name in STATE_SCALAR_NAMES:
             rec.log(f'{STATE_ROOT}/{name}', rr.SeriesLines(names=name), static=True)
         for name in CYCLE_SCALAR_NAMES:
             rec.log(f'{CYCLE_ROOT}/{name}', rr.SeriesPoints(names=name, marker_sizes=4.0),
                     static=True)
 
-    def _index_columns(self, times):
-        """Timeline fields and arrays of n buffered rows (ros_time only when they carry it)."""
+    def _index_columns(self, times, in_cycle=False):
+        """
+        Timeline fields and arrays of n buffered rows (ros_time only when they carry it).
+
+        in_cycle adds crank_angle_in_cycle: for the film images and the skirt, whose
+        latest-at view then shows the newest cycle at that angle; the state series
+        go per cycle onto that timeline instead (state_by_cycle).
+        """
         fields = [_index_field(CRANK_TIMELINE, pa.int64()),
                   _index_field(CYCLE_TIMELINE, pa.int64())]
         arrays = [pa.array(times[:, 0].copy()), pa.array(times[:, 1].copy())]   # own memory
+        if in_cycle:
+            fields.append(_index_field(CRANK_IN_CYCLE_TIMELINE, pa.int64()))
+            arrays.append(pa.array(times[:, 3].copy()))
         if self._has_ros_time:
             fields.append(_index_field(ROS_TIMELINE, pa.timestamp('ns')))
             arrays.append(pa.array(times[:, 2].astype('datetime64[ns]')))
@@ -317,46 +357,88 @@ class RerunSink:
         fields += self._scalar_fields
         arrays += [_one_list_per_row(pa.array(v), n) for v in values]
         self._send(fields, arrays)
+        self._send_overlay(self._times[:n], values)
+
+    def _send_overlay(self, times, values):
+        """Send the OVERLAID_FIELDS per cycle on crank_angle_in_cycle: one series per cycle."""
+        for cycle in np.unique(times[:, 1]):
+            rows = np.flatnonzero(times[:, 1] == cycle)
+            if cycle not in self._overlay_cycles:
+                self._overlay_cycles.add(cycle)
+                for name in OVERLAID_FIELDS:
+                    self.recording.log(f'{STATE_BY_CYCLE_ROOT}/{name}/cycle_{cycle}',
+                                       rr.SeriesLines(names=f'cycle {cycle}'), static=True)
+            fields = [_index_field(CRANK_IN_CYCLE_TIMELINE, pa.int64())]
+            arrays = [pa.array(times[rows, 3].copy())]
+            for name, column in zip(OVERLAID_FIELDS, self._overlay_columns):
+                fields.append(_data_field(f'{STATE_BY_CYCLE_ROOT}/{name}/cycle_{cycle}',
+                                          'Scalars', 'scalars', 'Scalar', pa.list_(pa.float64())))
+                arrays.append(_one_list_per_row(pa.array(values[column, rows].copy()),
+                                                len(rows)))
+            self._send(fields, arrays)
 
     def _send_fields(self, n):
-        fields, arrays = self._index_columns(self._field_times[:n])
+        fields, arrays = self._index_columns(self._field_times[:n], in_cycle=True)
         for k in range(len(FIELD_ARRAY_NAMES)):
             flat = self._fields[k, :n].reshape(-1).view(np.uint8)
             arrays.append(_one_list_per_row(_one_list_per_row(pa.array(flat), n, _BYTES), n))
         fields += self._image_fields
         if self.mesh:
             k = FIELD_ARRAY_NAMES.index('hydrodynamic_pressure_pa')
-            pressure = self._fields[k, :n].reshape(n, -1)[:, self._mesh_index]
-            colors = pressure_colors(pressure, self.value_ranges['hydrodynamic_pressure_pa'])
+            pressure = self._fields[k, :n].reshape(n, -1)[:, self._mesh_index]   # MPa
+            colors = pressure_colors(pressure, self._display_range('hydrodynamic_pressure_pa'))
             fields.append(self._mesh_field)
             arrays.append(_one_list_per_row(pa.array(colors.reshape(-1)), n))
         self._send(fields, arrays)
         # pa.array shares the numpy memory and rerun may still hold the chunk: new buffer.
         self._fields = np.empty_like(self._fields)
 
+    def _display_range(self, name):
+        """Colour range of a film field in its display unit (FILM_DISPLAY)."""
+        factor = FILM_DISPLAY[name][1]
+        return tuple(v * factor for v in self.value_ranges[name])
+
     def _log_grid(self, result):
-        """Log the static image formats, ranges, axis labels and mesh geometry of a new grid."""
+        """Log the static image formats, scales, labels and mesh geometry of a new grid."""
         rec = self.recording
         n_axial, n_circ = result.film_thickness_m.shape
         self._grid_shape = (n_axial, n_circ)
-        self._field_times = np.zeros((self.batch_steps, 3), np.int64)
+        self._field_times = np.zeros((self.batch_steps, 4), np.int64)
         self._fields = np.zeros((len(FIELD_ARRAY_NAMES), self.batch_steps, n_axial, n_circ),
                                 np.float32)
         image_format = rr.components.ImageFormat(width=n_circ, height=n_axial,
                                                  channel_datatype='F32')
-        labels = axis_labels(np.asarray(result.theta_rad), np.asarray(result.axial_position_m))
+        theta, axial = np.asarray(result.theta_rad), np.asarray(result.axial_position_m)
+        layout = FilmLayout.of_grid(theta, axial, self.skirt_radius_m)
         for name in FIELD_ARRAY_NAMES:
-            rec.log(f'{FILM_ROOT}/{name}', rr.DepthImage.from_fields(
+            display_range = self._display_range(name)
+            root = f'{FILM_ROOT}/{FILM_DISPLAY[name][0]}'
+            rec.log(film_image_path(name), rr.DepthImage.from_fields(
                 format=image_format, colormap=COLORMAPS[name], meter=1.0,
-                depth_range=self.value_ranges[name]), static=True)
-            rec.log(f'{FILM_ROOT}/{name}/axes', rr.Points2D(
-                labels[0], labels=labels[1], radii=0.1, show_labels=True), static=True)
+                depth_range=display_range), static=True)
+            for part, archetypes in film_view_entities(layout, theta, axial, display_range,
+                                                       FILM_DISPLAY[name][2], COLORMAPS[name]):
+                for archetype in archetypes:
+                    rec.log(f'{root}/{part}', archetype, static=True)
         if self.mesh:
-            positions, triangles, self._mesh_index = skirt_mesh(
-                np.asarray(result.theta_rad), np.asarray(result.axial_position_m),
-                self.skirt_radius_m)
+            positions, triangles, normals, self._mesh_index = skirt_mesh(
+                theta, axial, self.skirt_radius_m)
             rec.log(SKIRT_MESH_PATH, rr.Mesh3D(vertex_positions=positions,
-                                               triangle_indices=triangles), static=True)
+                                               triangle_indices=triangles,
+                                               vertex_normals=normals), static=True)
+        # The grid fixes the film views' bounds and the camera: now the layout can go.
+        self._send_blueprint(film_bounds=layout.bounds(),
+                             skirt_eye=skirt_eye(axial, self.skirt_radius_m))
+
+    def _send_blueprint(self, **kwargs):
+        """Send the default layout: once, at the first grid (or the first flush without)."""
+        self.recording.send_blueprint(default_blueprint(self.value_ranges, **kwargs))
+        self._blueprint_sent = True
+
+
+def film_image_path(name):
+    """Entity of a film field's image: film/<field in display units>/image."""
+    return f'{FILM_ROOT}/{FILM_DISPLAY[name][0]}/image'
 
 
 def serve_web_viewer(host, grpc_port, web_port, timeout_s=20.0):
@@ -387,52 +469,6 @@ def private_rerun_env(home):
                    'metadata': {}, 'config_file_path': path,
                    'data_dir_path': os.path.join(data, 'rerun', 'analytics')}, f)
     return dict(os.environ, XDG_CONFIG_HOME=config, XDG_DATA_HOME=data)
-
-
-def land_gaps(theta_rad):
-    """Return the indices i where theta jumps from one land to the next (i to i + 1)."""
-    step = np.diff(theta_rad)
-    if step.size == 0:
-        return step.astype(int)
-    return np.flatnonzero(step > 1.5 * np.min(step))
-
-
-def axis_labels(theta_rad, axial_position_m):
-    """Label positions (just outside the image, pixel units) and texts of the theta and y axes."""
-    n_circ, n_axial = len(theta_rad), len(axial_position_m)
-    deg = np.degrees(theta_rad)
-    positions = [(0.5, -1.0), (n_circ - 0.5, -1.0)]
-    texts = [f'{deg[0]:.0f}', f'{deg[-1]:.0f}']
-    for i in land_gaps(theta_rad):
-        positions.append((i + 1.0, -1.0))
-        texts.append(f'{deg[i]:.1f} | {deg[i + 1]:.1f}')
-    positions += [(n_circ / 2, -0.25 * n_axial), (-1.0, 0.5), (-1.0, n_axial - 0.5)]
-    texts += ['theta [deg] ->', f'{axial_position_m[0] * 1e3:.0f}',
-              f'{axial_position_m[-1] * 1e3:.1f} axial [mm]']
-    return np.array(positions), texts
-
-
-def skirt_mesh(theta_rad, axial_position_m, radius_m):
-    """Mirrored skirt surface: vertex positions, triangles and each vertex's flat field index."""
-    gap = land_gaps(theta_rad)
-    lands = np.split(np.arange(len(theta_rad)), gap + 1)
-    n_axial = len(axial_position_m)
-    positions, triangles, columns = [], [], []
-    start = 0
-    for side in (1.0, -1.0):             # theta and its mirror image about the thrust plane
-        for land in lands:
-            th = side * theta_rad[land]
-            t, z = np.meshgrid(th, -axial_position_m)   # rows = axial, like the fields
-            positions.append(np.stack([radius_m * np.cos(t), radius_m * np.sin(t), z], -1)
-                             .reshape(-1, 3))
-            columns.append((np.arange(n_axial)[:, None] * len(theta_rad) + land).ravel())
-            w = len(land)
-            i, j = np.meshgrid(np.arange(n_axial - 1), np.arange(w - 1), indexing='ij')
-            a = (start + i * w + j).ravel()
-            triangles += [np.stack([a, a + 1, a + w], 1), np.stack([a + 1, a + w + 1, a + w], 1)]
-            start += n_axial * w
-    return (np.concatenate(positions), np.concatenate(triangles).astype(np.uint32),
-            np.concatenate(columns))
 
 
 def cycle_text(summary):

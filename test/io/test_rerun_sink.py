@@ -12,9 +12,11 @@ from rerun.chunk import RrdReader
 
 from skirt_ros.core.results import (
     CYCLE_SCALAR_NAMES, CycleSummary, FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES, StepResult)
+from skirt_ros.io.rerun_blueprint import FILM_DISPLAY, OVERLAID_FIELDS
 from skirt_ros.io.rerun_sink import (
-    crank_angle_index, DEFAULT_VALUE_RANGES, parse_serve_target, pressure_colors,
-    private_rerun_env, rerun_cli_path, RerunSink, skirt_mesh)
+    crank_angle_in_cycle_index, crank_angle_index, DEFAULT_VALUE_RANGES, film_image_path,
+    parse_serve_target, pressure_colors, private_rerun_env, rerun_cli_path, RerunSink,
+    skirt_mesh)
 
 N_AXIAL, N_LAND = 5, 4
 THETA_S = math.radians(37.5)
@@ -59,8 +61,8 @@ def read_rrd(path):
         decoded = {k: (v.cast('int64') if 'time' in k else v).to_pylist()
                    for k, v in columns.items() if not k.startswith('rerun.controls')}
         rows += [dict(zip(decoded, values)) for values in zip(*decoded.values())]
-    for rows in temporal.values():
-        rows.sort(key=lambda r: r['crank_angle'])
+    for rows in temporal.values():   # by crank_angle; state_by_cycle has the in-cycle one only
+        rows.sort(key=lambda r: r.get('crank_angle', r.get('crank_angle_in_cycle')))
     return temporal, static
 
 
@@ -101,6 +103,26 @@ def test_crank_angle_timeline_is_cumulative_over_cycles():
     assert crank_angle_index(0, 715.0) == 715
     assert crank_angle_index(1, 0.0) == 720
     assert crank_angle_index(3, 362.4) == 3 * 720 + 362
+    assert [crank_angle_in_cycle_index(a) for a in (0.0, 362.4, 715.0, 720.0)] == \
+        [0, 362, 715, 720]
+
+
+def test_plotted_fields_are_overlaid_per_cycle_on_the_in_cycle_timeline(tmp_path):
+    steps = [analytic_step(k) for k in range(300)]   # cycles 0, 1 and part of 2
+    log_steps(tmp_path / 'overlay.rrd', steps, batch_steps=50)
+    temporal, static = read_rrd(tmp_path / 'overlay.rrd')
+    for name in OVERLAID_FIELDS:
+        for cycle in (0, 1, 2):
+            entity = f'/state_by_cycle/{name}/cycle_{cycle}'
+            in_cycle = [s for s in steps if s.cycle == cycle]
+            rows = temporal[entity]
+            assert [r['crank_angle_in_cycle'] for r in rows] == \
+                [round(s.crank_angle_deg) for s in in_cycle], entity
+            assert all('crank_angle' not in r for r in rows)   # the cycles overlay
+            assert [r['Scalars:scalars'][0] for r in rows] == \
+                [float(getattr(s, name)) for s in in_cycle], entity
+            assert static[entity]['SeriesLines:names'] == [f'cycle {cycle}']
+    assert all('crank_angle_in_cycle' not in r for r in temporal['/state/moft_m'])
 
 
 def test_ros_time_is_omitted_when_not_given(tmp_path):
@@ -116,21 +138,34 @@ def test_field_images_read_back_with_fixed_ranges_and_only_for_steps_with_fields
     log_steps(tmp_path / 'fields.rrd', steps, value_ranges=ranges)
     temporal, static = read_rrd(tmp_path / 'fields.rrd')
     with_fields = [s for s in steps if s.film_thickness_m.size]
+    cell_mm = [0.0415 * THETA_S / (N_LAND - 1) * 1e3, AXIAL_M[1] * 1e3, 1.0]
     for name in FIELD_ARRAY_NAMES:
-        entity = f'/film/{name}'
+        entity = '/' + film_image_path(name)
+        shown, factor, unit = FILM_DISPLAY[name]
+        assert entity == f'/film/{shown}/image'
         rows = temporal[entity]
         assert len(rows) == 30, name
         assert [r['crank_angle'] for r in rows] == [
             crank_angle_index(s.cycle, s.crank_angle_deg) for s in with_fields]
-        for row, step in zip(rows, with_fields):
-            assert_array_equal(decode_image(row, static, entity),
-                               getattr(step, name).astype(np.float32), err_msg=name)
-        expected_range = ranges.get(name, DEFAULT_VALUE_RANGES[name])
-        assert static[entity]['DepthImage:depth_range'] == [list(expected_range)]
+        assert [r['crank_angle_in_cycle'] for r in rows] == [
+            round(s.crank_angle_deg) for s in with_fields]
+        for row, step in zip(rows, with_fields):   # in the display unit: um, MPa, -
+            assert_allclose(decode_image(row, static, entity), getattr(step, name) * factor,
+                            rtol=1e-6, atol=1e-12, err_msg=name)
+        expected_range = [v * factor for v in ranges.get(name, DEFAULT_VALUE_RANGES[name])]
+        assert_allclose(static[entity]['DepthImage:depth_range'][0], expected_range)
         image_format = static[entity]['DepthImage:format'][0]
         assert (image_format['height'], image_format['width']) == (N_AXIAL, 2 * N_LAND)
-        labels = static[f'{entity}/axes']['Points2D:labels']
-        assert '37.5 | 142.5' in labels and 'theta [deg] ->' in labels
+        # Physical aspect: a pixel is radius * dtheta wide and one axial step high [mm].
+        assert_allclose(static[entity]['Transform3D:scale'][0], cell_mm, rtol=1e-6)
+        labels = static[f'/film/{shown}/labels']['Points2D:labels']
+        assert 'thrust land 0.0-37.5 deg' in labels
+        assert 'anti-thrust land 142.5-180.0 deg' in labels
+        assert f'{expected_range[1]:.3g} {unit}' in labels and '34 mm' not in labels
+        assert f'{AXIAL_M[-1] * 1e3:.1f} mm' in labels
+        scale = static[f'/film/{shown}/colour_scale']
+        gradient = np.array(scale['DepthImage:buffer'][0], np.uint8).view(np.float32)
+        assert_allclose([gradient[0], gradient[-1]], expected_range[::-1], rtol=1e-6)
 
 
 def test_value_range_must_name_a_field_and_increase():
@@ -151,12 +186,15 @@ def test_skirt_mesh_is_two_mirrored_lands_coloured_by_pressure(tmp_path):
     assert triangles.shape == (2 * 2 * 2 * (N_AXIAL - 1) * (N_LAND - 1), 3)
     assert_allclose(np.hypot(positions[:, 0], positions[:, 1]), 0.0415, rtol=1e-6)
     assert_allclose(sorted(set(np.round(-positions[:, 2], 9))), AXIAL_M, atol=1e-9)
-    _, _, index = skirt_mesh(THETA_RAD, AXIAL_M, 0.0415)
+    normals = np.array(static['/skirt/surface']['Mesh3D:vertex_normals'])
+    assert_allclose(normals, positions * [1 / 0.0415, 1 / 0.0415, 0], atol=1e-6)   # radial
+    _, _, _, index = skirt_mesh(THETA_RAD, AXIAL_M, 0.0415)
     rows = temporal['/skirt/surface']
     assert len(rows) == 12
+    lo, hi = DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa']
     for row, step in zip(rows, steps):
-        expected = pressure_colors(step.hydrodynamic_pressure_pa.reshape(-1)[index],
-                                   DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa'])
+        mpa = (step.hydrodynamic_pressure_pa.reshape(-1)[index] * 1e-6).astype(np.float32)
+        expected = pressure_colors(mpa, (lo * 1e-6, hi * 1e-6))
         assert_array_equal(row['Mesh3D:vertex_colors'], expected)
     lo, hi = DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa']
     low, high = pressure_colors(np.array([lo - 1.0, hi + 1.0]), (lo, hi))
@@ -183,6 +221,12 @@ def test_cycle_summaries_read_back_on_cycle_timeline_with_text_line(tmp_path):
             float(getattr(s, name)) for s in summaries], name
         assert [r['cycle'] for r in rows] == [0, 1, 2]
         assert [r['crank_angle'] for r in rows] == [720, 1440, 2160]
+    charts = temporal['/cycle_chart/fmep_kpa']   # one bar per cycle so far, in kPa
+    assert [r['crank_angle'] for r in charts] == [720, 1440, 2160]
+    assert [r['crank_angle_in_cycle'] for r in charts] == [0, 0, 0]
+    assert_allclose(charts[-1]['BarChart:values'][0]['buffer'], [12.0, 12.001, 12.002])
+    moft = temporal['/cycle_chart/min_moft_um'][-1]['BarChart:values'][0]['buffer']
+    assert_allclose(moft, [2.0, 2.1, 2.2])
     texts = [r['TextLog:text'][0] for r in temporal['/cycle_summary/log']]
     assert len(texts) == 3
     assert 'cycle 1: fmep_pa=1.2e+04' in texts[1] and 'periodic=True' in texts[2]
@@ -247,12 +291,13 @@ def test_real_solver_steps_read_back(tmp_path):
     for name in ('friction_force_n', 'moft_m', 'eccentricity_top_m', 'viscosity_pa_s'):
         assert_array_equal([r['Scalars:scalars'][0] for r in temporal[f'/state/{name}']],
                            [getattr(s, name) for s in steps])
-    rows = temporal['/film/film_thickness_m']
+    entity = '/' + film_image_path('film_thickness_m')
+    rows = temporal[entity]
     assert [r['crank_angle'] for r in rows] == [10 * k for k in range(1, 7)]
-    image = decode_image(rows[-1], static, '/film/film_thickness_m')
+    image = decode_image(rows[-1], static, entity)
     assert image.shape == (8, 10)
-    assert_allclose(image, steps[-1].film_thickness_m, rtol=1e-6)
-    assert image.min() == pytest.approx(steps[-1].moft_m, rel=1e-6)
+    assert_allclose(image, steps[-1].film_thickness_m * 1e6, rtol=1e-6)   # um
+    assert image.min() == pytest.approx(steps[-1].moft_m * 1e6, rel=1e-6)
 
 
 def test_film_every_n_steps_thins_the_images_only(tmp_path):
@@ -260,10 +305,11 @@ def test_film_every_n_steps_thins_the_images_only(tmp_path):
     log_steps(tmp_path / 'thin.rrd', steps, film_every_n_steps=3)
     temporal, static = read_rrd(tmp_path / 'thin.rrd')
     assert len(temporal['/state/moft_m']) == 20
-    rows = temporal['/film/hydrodynamic_pressure_pa']
+    entity = '/' + film_image_path('hydrodynamic_pressure_pa')
+    rows = temporal[entity]
     assert [r['crank_angle'] for r in rows] == [5 * k for k in range(0, 20, 3)]
-    assert_array_equal(decode_image(rows[2], static, '/film/hydrodynamic_pressure_pa'),
-                       steps[6].hydrodynamic_pressure_pa.astype(np.float32))
+    assert_allclose(decode_image(rows[2], static, entity),
+                    steps[6].hydrodynamic_pressure_pa * 1e-6, rtol=1e-6)   # MPa
     assert len(temporal['/skirt/surface']) == 7
 
 
@@ -278,11 +324,11 @@ def test_sim_cli_logs_every_step_and_the_film_every_n_steps(tmp_path):
     temporal, _ = read_rrd(path)
     moft = [r['Scalars:scalars'][0] for r in temporal['/state/moft_m']]
     assert_allclose(moft, json.loads(out.read_text())['last_cycle']['moft_m'], rtol=1e-12)
-    rows = temporal['/film/film_thickness_m']
+    rows = temporal['/' + film_image_path('film_thickness_m')]
     assert [r['crank_angle'] for r in rows] == [10 * k for k in range(0, 72, 4)]
 
 
-def test_default_blueprint_lays_out_every_view_on_the_crank_angle_timeline(tmp_path):
+def test_default_blueprint_opens_on_the_crank_angle_in_cycle_timeline(tmp_path):
     path = tmp_path / 'layout.rrd'
     RerunSink.from_mode('save', str(path), value_ranges={'fill_fraction': (0.2, 1.0)}).close()
     reader = RrdReader(path)
@@ -299,13 +345,15 @@ def test_default_blueprint_lays_out_every_view_on_the_crank_angle_timeline(tmp_p
         if 'TimePanelBlueprint:timeline' in names:
             timeline = batch.column('TimePanelBlueprint:timeline')[-1][0].as_py()
     kinds = {name.as_py(): kind.as_py() for name, kind in views.values()}
-    assert timeline == 'crank_angle'
-    assert list(kinds.values()).count('TimeSeries') == 8 + 4
-    assert kinds['fill_fraction [0.2 .. 1]'] == '2D'
-    assert kinds['film_thickness_m [0 .. 6e-05]'] == '2D'
+    assert timeline == 'crank_angle_in_cycle'
+    assert list(kinds.values()).count('TimeSeries') == 8
+    assert list(kinds.values()).count('BarChart') == 4
+    assert kinds['fill_fraction [0.2 .. 1 -]'] == '2D'
+    assert kinds['film_thickness_um [0 .. 60 um]'] == '2D'
+    assert kinds['hydrodynamic_pressure_mpa [0 .. 5 MPa]'] == '2D'
     assert list(kinds.values()).count('3D') == 1 and list(kinds.values()).count('TextLog') == 1
     by_name = {views[path][0].as_py(): query for path, query in queries.items()
                if path in views}
     assert by_name['friction force [N]'] == [
         '/state/friction_force_n', '/state/hydrodynamic_friction_force_n',
-        '/state/contact_friction_force_n']
+        '/state/contact_friction_force_n', '/state_by_cycle/friction_force_n/**']

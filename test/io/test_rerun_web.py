@@ -5,11 +5,10 @@ The browser test drives Debian's headless Chromium over --remote-debugging-pipe
 (no extra package, no debugging port) and keeps its screenshot in the test's tmp dir.
 """
 
-import base64
-import fcntl
+import importlib.util
 import json
 import os
-import shutil
+from pathlib import Path
 import signal
 import socket
 import subprocess
@@ -22,26 +21,24 @@ from skirt_ros.core.results import CycleSummary, StepResult
 from skirt_ros.io.rerun_sink import (
     DEFAULT_VALUE_RANGES, private_rerun_env, rerun_cli_path, RerunSink, wait_for_port)
 
-CHROMIUM_CANDIDATES = ('/usr/lib/chromium/chromium', 'chromium-headless-shell', 'chromium')
-INSTALL_HINT = 'apt-get install -y chromium'
-WINDOW = (1280, 800)
-VIRIDIS_TOP_RGB = (253, 231, 37)   # film_thickness_m at the top of its range
+VIRIDIS_TOP_RGB = (253, 231, 37)   # film_thickness at the top of its range
+REPO = Path(__file__).resolve().parents[2]
 
 
-def find_chromium():
-    """Return the Chromium binary (Debian's real one, not its wrapper script), or None."""
-    for name in CHROMIUM_CANDIDATES:
-        path = name if os.path.isabs(name) else shutil.which(name)
-        if path and os.access(path, os.X_OK):
-            return path
-    return None
+def _load_tool(name):
+    """Import tools/<name>.py (the screenshot tool shares its headless browser)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def free_port():
-    """Return a TCP port nobody listens on at 127.0.0.1 right now."""
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
+screenshot_tool = _load_tool('rerun_screenshot')
+Browser, find_chromium, free_port = (screenshot_tool.Browser, screenshot_tool.find_chromium,
+                                     screenshot_tool.free_port)
+CHROMIUM_CANDIDATES, INSTALL_HINT, WINDOW = (screenshot_tool.CHROMIUM_CANDIDATES,
+                                             screenshot_tool.INSTALL_HINT,
+                                             screenshot_tool.WINDOW)
 
 
 def listen_addresses(port):
@@ -68,87 +65,6 @@ def film_step(k):
                       film_thickness_m=top * full, hydrodynamic_pressure_pa=0 * full,
                       fill_fraction=full, contact_pressure_pa=0 * full,
                       elastic_deformation_m=0 * full)
-
-
-class Browser:
-    """Headless Chromium driven through the DevTools protocol on a pipe (fds 3 and 4)."""
-
-    def __init__(self, binary, user_data_dir):
-        """Start Chromium with the required flags and attach to a fresh page."""
-        to_child, self._to_chromium = os.pipe()
-        self._from_chromium, from_child = os.pipe()
-
-        def wire_fds():
-            a = fcntl.fcntl(to_child, fcntl.F_DUPFD, 10)
-            b = fcntl.fcntl(from_child, fcntl.F_DUPFD, 10)
-            os.dup2(a, 3)
-            os.dup2(b, 4)
-
-        flags = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
-                 '--no-first-run', '--disable-background-networking',
-                 '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
-                 # Only loopback: no name resolves, so the page cannot call anywhere else.
-                 '--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1',
-                 f'--user-data-dir={user_data_dir}', '--remote-debugging-pipe',
-                 f'--window-size={WINDOW[0]},{WINDOW[1]}', 'about:blank']
-        self.process = subprocess.Popen([binary, *flags], preexec_fn=wire_fds, close_fds=False,
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        os.close(to_child)
-        os.close(from_child)
-        self._buffer, self._id = b'', 0
-        target = self.call('Target.createTarget', url='about:blank')['targetId']
-        self.session = self.call('Target.attachToTarget', targetId=target,
-                                 flatten=True)['sessionId']
-
-    def call(self, method, session=None, **params):
-        """Send one command and return its result (events are skipped)."""
-        self._id += 1
-        message = {'id': self._id, 'method': method, 'params': params}
-        if session:
-            message['sessionId'] = session
-        os.write(self._to_chromium, json.dumps(message).encode() + b'\0')
-        while True:
-            while b'\0' in self._buffer:
-                raw, self._buffer = self._buffer.split(b'\0', 1)
-                reply = json.loads(raw)
-                if reply.get('id') == self._id:
-                    if 'error' in reply:
-                        raise RuntimeError(f'{method}: {reply["error"]}')
-                    return reply['result']
-            chunk = os.read(self._from_chromium, 1 << 20)
-            if not chunk:
-                raise RuntimeError('chromium closed the debugging pipe')
-            self._buffer += chunk
-
-    def page(self, method, **params):
-        """Call a command on the attached page."""
-        return self.call(method, session=self.session, **params)
-
-    def evaluate(self, expression):
-        """Return the value of a JavaScript expression on the page."""
-        return self.page('Runtime.evaluate', expression=expression,
-                         returnByValue=True)['result'].get('value')
-
-    def screenshot(self, path):
-        """Save a PNG screenshot and return it as an (h, w, 3) uint8 array."""
-        from PIL import Image
-
-        data = base64.b64decode(self.page('Page.captureScreenshot', format='png')['data'])
-        with open(path, 'wb') as f:
-            f.write(data)
-        with Image.open(path) as image:
-            return np.asarray(image.convert('RGB'))
-
-    def close(self):
-        """Stop Chromium and close the pipes."""
-        self.process.terminate()
-        try:
-            self.process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
-        os.close(self._to_chromium)
-        os.close(self._from_chromium)
 
 
 @pytest.fixture
