@@ -32,8 +32,10 @@ class InstallWithKernels(install):
         print('skirt_ros: compiling the solver kernels into the install, about 2 min '
               '(SKIRT_ROS_COMPILE_KERNELS=0 skips it)', flush=True)
         path = os.pathsep.join(p for p in (lib, os.environ.get('PYTHONPATH')) if p)
+        # cwd = the install: python -m puts the cwd first, and setup.py runs in the source.
         rc = subprocess.call([sys.executable, '-m', 'skirt_ros.core.compile_kernels',
-                              '--require-under', lib], env=dict(os.environ, PYTHONPATH=path))
+                              '--require-under', lib], cwd=lib,
+                             env=dict(os.environ, PYTHONPATH=path))
         if rc != 0:
             print('skirt_ros: warning: compiling the kernels failed (see above); the node '
                   'compiles them at its first start', flush=True)

@@ -165,18 +165,19 @@ class SkirtSolverNode(Node):
     def _crank_sample(self, data):
         msg = deserialize_message(data, CrankAngle)
         stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(self.crank_sub.topic_name, data, stamp_ns)
+        self._log_input(self.crank_sub, data, stamp_ns)
         self._queue(self.stepper.add_crank(stamp_ns, msg.angle_deg, msg.speed_rpm))
 
     def _pressure_sample(self, data):
         msg = deserialize_message(data, FluidPressure)
         stamp_ns = messages.time_to_ns(msg.header.stamp)
-        self._log_input(self.pressure_sub.topic_name, data, stamp_ns)
+        self._log_input(self.pressure_sub, data, stamp_ns)
         self._queue(self.stepper.add_pressure(stamp_ns, msg.fluid_pressure))
 
-    def _log_input(self, topic, data, stamp_ns):
+    def _log_input(self, sub, data, stamp_ns):
         if self.mcap is not None and self.settings['mcap_log_inputs']:
-            self.mcap.write(topic, data, time.time_ns(), stamp_ns)
+            # The resolved name (namespace, remapping), as register_topics registered it.
+            self.mcap.write(sub.topic_name, data, time.time_ns(), stamp_ns)
 
     def _queue(self, ready):
         for request in ready:

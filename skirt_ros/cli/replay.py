@@ -8,10 +8,10 @@ intervals divided by --rate, with the QoS each topic was recorded with.
 
 import time
 
-from skirt_ros import topics
 from skirt_ros.io import mcap_read
+from skirt_ros.topics import absolute, CLOCK, INPUTS
 
-DEFAULT_TOPICS = tuple(topics.absolute(name) for name in topics.INPUTS)
+DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS)
 NS_PER_S = 1_000_000_000
 DEFAULT_CLOCK_HZ = 100.0
 _SLEEP_SLICE_S = 0.05
@@ -32,7 +32,7 @@ def add_arguments(parser):
     parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS),
                         help='recorded topics to publish [default: the engine inputs]')
     parser.add_argument('--clock', type=float, default=DEFAULT_CLOCK_HZ, metavar='HZ',
-                        help=f'publish the log time on {topics.CLOCK} (rosgraph_msgs/Clock) '
+                        help=f'publish the log time on {CLOCK} (rosgraph_msgs/Clock) '
                              'at most HZ times per second of wall time, as ros2 bag play '
                              '--clock does, for nodes run with use_sim_time:=true; 0 = off '
                              f'[default {DEFAULT_CLOCK_HZ:g}]')
@@ -104,7 +104,7 @@ class Replayer:
         if clock_hz > 0:
             from rclpy.qos import QoSProfile
             from rosgraph_msgs.msg import Clock
-            self.clock = ClockPublisher(node.create_publisher(Clock, topics.CLOCK,
+            self.clock = ClockPublisher(node.create_publisher(Clock, CLOCK,
                                                               QoSProfile(depth=1)),
                                         1.0 / clock_hz)
 

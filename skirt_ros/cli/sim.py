@@ -151,10 +151,15 @@ def run(args):
     print(TABLE_HEADER)
     try:
         if args.input:
-            return _run_on_log(args, sim, on_step, on_cycle)
+            rc = _run_on_log(args, sim, on_step, on_cycle)
+            if sink is not None and rc == 0:
+                sink.serve_until_interrupted()   # --rerun serve: until Ctrl-C
+            return rc
         result = run_cycles(config, pressure, cycles=args.cycles,
                             until_periodic=args.until_periodic or args.cycles is None,
                             simulation=sim, on_step=on_step, on_cycle=on_cycle)
+        if sink is not None:
+            sink.serve_until_interrupted()   # --rerun serve: until Ctrl-C
     finally:
         if sink is not None:
             sink.close()

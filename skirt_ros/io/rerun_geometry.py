@@ -62,7 +62,7 @@ class FilmLayout:
         """(x_range, y_range) of the view: image, scale and labels with a margin."""
         w, h = self.width_mm, self.height_mm
         return (-0.45 * w, self.scale_x_mm + self.scale_width_mm + 0.45 * w), \
-            (-0.3 * h, 1.3 * h)
+            (-0.3 * h, 1.45 * h)
 
 
 def film_view_entities(layout, theta_rad, axial_position_m, display_range, unit, colormap):

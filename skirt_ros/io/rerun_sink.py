@@ -304,6 +304,24 @@ class RerunSink:
             self._send_fields(self._n_field_rows)
         self._n_rows = self._n_field_rows = 0
 
+    def serve_until_interrupted(self, announce=print):
+        """
+        In serve mode, keep the gRPC server and the web viewer up until Ctrl-C (SIGINT).
+
+        For a command that ends (skirt sim): without it the servers would stop with
+        the run. Returns at once in the other modes, or when the viewer child exits.
+        """
+        if self._web_viewer is None:
+            return
+        self.flush()
+        self.recording.flush()
+        announce(f'Rerun: serving {self.viewer_url} until Ctrl-C')
+        try:
+            while self._web_viewer.poll() is None:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+
     def close(self):
         """Flush, finish the recording (an .rrd gets its footer) and stop the web viewer."""
         self.flush()

@@ -145,16 +145,16 @@ def test_serve_refuses_a_busy_port():
             RerunSink.from_mode('serve', f'127.0.0.1:{port}:{free_port()}')
 
 
-def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
+def render_film_image(url, tmp_path):
+    """Open url in headless Chromium until the film image shows; return what it saw."""
     binary = find_chromium()
     if binary is None:
         pytest.skip(f'no Chromium found ({", ".join(CHROMIUM_CANDIDATES)}); '
                     f'install it with: {INSTALL_HINT}')
-    sink = served_sink[0]
     browser = Browser(binary, tmp_path / 'chromium-profile')
     shot = tmp_path / 'viewer.png'
     try:
-        browser.page('Page.navigate', url=sink.viewer_url)
+        browser.page('Page.navigate', url=url)
         start = time.monotonic()
         while True:
             time.sleep(1.0)
@@ -174,5 +174,65 @@ def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
     assert canvas_width >= WINDOW[0]
     assert pixels.shape[1] == WINDOW[0]
     assert colours > 200, 'the viewer drew no UI'
-    # The film_thickness_m view shows its whole image in viridis' top colour.
+    # The film_thickness_um view shows its whole image in viridis' top colour.
     assert bright >= 2000, f'film image not rendered (see {shot})'
+
+
+def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
+    render_film_image(served_sink[0].viewer_url, tmp_path)
+
+
+def test_a_saved_recording_is_viewed_headless_over_loopback(tmp_path):
+    """docs/RERUN.md's headless way: rerun --serve-web --bind 127.0.0.1 FILE.rrd."""
+    path = tmp_path / 'saved.rrd'
+    sink = RerunSink.from_mode('save', str(path))
+    for k in range(144):
+        sink.log_step(film_step(k))
+    sink.close()
+    grpc_port, web_port = free_port(), free_port()
+    server, url = screenshot_tool.serve_recording(
+        path, grpc_port, web_port, env=private_rerun_env(tmp_path / 'cli-home'))
+    try:
+        for port in (grpc_port, web_port):
+            assert listen_addresses(port) == ['0100007F'], port
+        render_film_image(url, tmp_path)
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+
+
+def http_status(url):
+    """GET url without any proxy; return the HTTP status."""
+    import urllib.request
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    with opener.open(url, timeout=10) as reply:
+        return reply.status
+
+
+def test_sim_serve_keeps_serving_until_ctrl_c(tmp_path):
+    import sys
+
+    grpc_port, web_port = free_port(), free_port()
+    sim = subprocess.Popen(
+        [sys.executable, '-m', 'skirt_ros.cli.main', 'sim', '--cycles', '1', '--quiet',
+         '--rerun', 'serve', '--rerun-target', f'127.0.0.1:{grpc_port}:{web_port}',
+         '--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
+         '--set', 'solver.step_deg=10', '--set', 'solver.firing_window_deg=[]'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    try:
+        lines = []
+        deadline = time.monotonic() + 120
+        while not any('until Ctrl-C' in line for line in lines):
+            assert time.monotonic() < deadline and sim.poll() is None, ''.join(lines)
+            lines.append(sim.stdout.readline())
+        time.sleep(5.0)    # it used to stop 3 s after the run
+        assert sim.poll() is None
+        assert http_status(f'http://127.0.0.1:{web_port}/') == 200
+        assert listen_addresses(grpc_port) == ['0100007F']
+    finally:
+        sim.send_signal(signal.SIGINT)
+        out, _ = sim.communicate(timeout=60)
+    assert sim.returncode == 0, out
+    assert 'converged (periodic)' in out
+    assert listen_addresses(grpc_port) == [] and listen_addresses(web_port) == []

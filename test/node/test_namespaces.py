@@ -4,9 +4,10 @@ Two cylinders side by side: skirt_node and virtual_engine in /cyl1 and in /cyl2.
 Proves, with real processes: every bench and solver topic moves with the namespace
 (relative names, skirt_ros/topics.py) while /diagnostics stays absolute; the two
 pairs do not cross (each node solves its own engine's speed); outputs carry the
-frame_id parameter; the sensor_msgs/Image film topics hold exactly the FilmField
-arrays (32FC1, SI units), thinned alike; a mistyped -p key is warned about with the
-nearest key and the node runs on.
+frame_id parameter; the MCAP log records the namespaced names; the
+sensor_msgs/Image film topics hold exactly the FilmField arrays (32FC1, SI units),
+thinned alike; a mistyped -p key is warned about with the nearest key and the node
+runs on.
 """
 
 import os
@@ -26,6 +27,7 @@ from skirt_msgs.msg import CycleSummary, FilmField, SkirtState
 
 from skirt_ros import topics
 from skirt_ros.core.results import FIELD_ARRAY_NAMES
+from skirt_ros.io import mcap_read
 from skirt_ros.io.film_image import image_to_array
 from skirt_ros.io.messages import film_msg_to_arrays, time_to_ns
 from skirt_ros.processes import stop_process as stop
@@ -94,7 +96,8 @@ def two_cylinders(ros_domain_id, tmp_path_factory):
     nodes, logs = {}, {}
     try:
         for ns in CYLINDERS:
-            extra = (TYPO,) if ns == '/cyl2' else (f'frame_id:={FRAME_IDS[ns]}',)
+            extra = (TYPO,) if ns == '/cyl2' else (f'frame_id:={FRAME_IDS[ns]}',
+                                                     f'mcap_path:={out / "cyl1.mcap"}')
             logs[ns] = out / f'node{ns.replace("/", "_")}.log'
             nodes[ns] = subprocess.Popen(
                 ros_cmd('skirt_ros.skirt_node', ns, *GRID, 'film_every_n_steps:=6', *extra),
@@ -119,7 +122,7 @@ def two_cylinders(ros_domain_id, tmp_path_factory):
         rcs = {ns: stop(proc) for ns, proc in nodes.items()}
         listener.close()
         context.try_shutdown()
-    return {'got': listener.got, 'rcs': rcs,
+    return {'got': listener.got, 'rcs': rcs, 'mcap': out / 'cyl1.mcap',
             'logs': {ns: path.read_text() for ns, path in logs.items()}}
 
 
@@ -167,6 +170,15 @@ def test_film_images_equal_the_film_field_arrays_in_si_units(two_cylinders):
                                               films[time_to_ns(image.header.stamp)][field])
         thickness = films[min(films)]['film_thickness_m']
         assert 1e-7 < thickness.min() < thickness.max() < 1e-3   # metres, not micrometres
+
+
+def test_the_mcap_log_records_the_namespaced_names(two_cylinders):
+    recorded = mcap_read.read_topics(two_cylinders['mcap'])
+    names = [topics.absolute(t, '/cyl1') for t in topics.INPUTS + topics.OUTPUTS]
+    assert sorted(recorded) == sorted(names)
+    states = list(mcap_read.read_messages(two_cylinders['mcap'],
+                                          [topics.absolute(topics.STATE, '/cyl1')]))
+    assert len(states) == 145
 
 
 def test_a_mistyped_parameter_is_warned_with_the_nearest_key(two_cylinders):

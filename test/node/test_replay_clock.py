@@ -16,7 +16,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import qos_profile_sensor_data, QoSProfile
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, SkirtState
@@ -32,9 +32,7 @@ T0_NS = 1_000_000_000 * 10**9       # 2001-09-09: far from the wall clock of any
 NS_PER_DEG = 1e9 / 6000.0           # 1000 rpm
 N_SAMPLES = 721                     # one cycle at 1 deg and the closing sample
 LOG_OFFSET_NS = 1_000_000           # logged (received) 1 ms after the stamp
-RUNNER = ('import argparse, sys; from skirt_ros.cli import replay; '
-          'p = argparse.ArgumentParser(); replay.add_arguments(p); '
-          'sys.exit(replay.run(p.parse_args(sys.argv[1:])))')
+SKIRT_REPLAY = (sys.executable, '-m', 'skirt_ros.cli.main', 'replay')
 
 
 @pytest.fixture(scope='module')
@@ -90,7 +88,7 @@ def test_replay_drives_the_clock_and_the_node_follows_it(log_path, ros_context):
             assert time.monotonic() < deadline and solver.poll() is None
             time.sleep(0.05)
         # 120 ms of log at --rate 0.05: 2.4 s of wall time, so the 100 Hz clock ticks often.
-        player = subprocess.run([sys.executable, '-c', RUNNER, str(log_path), '--rate', '0.05',
+        player = subprocess.run([*SKIRT_REPLAY, str(log_path), '--rate', '0.05',
                                  '--delay', '1.0'], capture_output=True, text=True, timeout=60)
         assert player.returncode == 0, player.stderr
         deadline = time.monotonic() + 30
@@ -122,9 +120,9 @@ def test_clock_zero_publishes_no_clock(log_path, ros_context):
     listener, executor = listen(ros_context, got)
     crank = []
     listener.create_subscription(CrankAngle, offline.CRANK_TOPIC, crank.append,
-                                 QoSProfile(depth=1000))
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
     try:
-        player = subprocess.run([sys.executable, '-c', RUNNER, str(log_path), '--clock', '0',
+        player = subprocess.run([*SKIRT_REPLAY, str(log_path), '--clock', '0',
                                  '--rate', '0.5', '--delay', '1.0'],
                                 capture_output=True, text=True, timeout=60)
         assert player.returncode == 0, player.stderr

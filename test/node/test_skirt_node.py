@@ -254,7 +254,7 @@ def test_rerun_recording_thins_the_film_fields_like_the_film_topic(live):
     assert _rrd_crank_angles(live['rrd'], '/state/moft_m') == [5 * k for k in range(145)]
     films = [round(f.cycle * 720 + f.crank_angle_deg) for f in live['films']]
     assert len(films) == 37
-    assert _rrd_crank_angles(live['rrd'], '/film/hydrodynamic_pressure_pa') == films
+    assert _rrd_crank_angles(live['rrd'], '/film/hydrodynamic_pressure_mpa/image') == films
 
 
 def test_no_input_lost_and_diagnostics(live):
