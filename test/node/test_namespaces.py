@@ -96,8 +96,9 @@ def two_cylinders(ros_domain_id, tmp_path_factory):
     nodes, logs = {}, {}
     try:
         for ns in CYLINDERS:
-            extra = (TYPO,) if ns == '/cyl2' else (f'frame_id:={FRAME_IDS[ns]}',
-                                                     f'mcap_path:={out / "cyl1.mcap"}')
+            extra = (TYPO,)
+            if ns == '/cyl1':
+                extra = (f'frame_id:={FRAME_IDS[ns]}', f'mcap_path:={out / "cyl1.mcap"}')
             logs[ns] = out / f'node{ns.replace("/", "_")}.log'
             nodes[ns] = subprocess.Popen(
                 ros_cmd('skirt_ros.skirt_node', ns, *GRID, 'film_every_n_steps:=6', *extra),
