@@ -161,22 +161,25 @@ class ClockPublisher:
     """Publishes rosgraph_msgs/Clock: a log time at most once per period_s of wall time."""
 
     def __init__(self, publisher, period_s):
+        # Imported here, not at the first tick: that would delay the replay behind it.
+        from builtin_interfaces.msg import Time
+        from rosgraph_msgs.msg import Clock
+
         self.publisher, self.period_s = publisher, period_s
+        self._clock, self._time = Clock, Time
         self.last_wall = None
         self.last_ns = -1
         self.published = 0
 
     def tick(self, log_time_ns, force=False):
         """Publish log_time_ns if time moved forward and the period is over (or force)."""
-        from rosgraph_msgs.msg import Clock
-
-        from skirt_ros.io.messages import time_from_ns
         now = time.monotonic()
         throttled = (not force and self.last_wall is not None
                      and now - self.last_wall < self.period_s)
         if log_time_ns <= self.last_ns or throttled:
             return
-        self.publisher.publish(Clock(clock=time_from_ns(log_time_ns)))
+        sec, nanosec = divmod(log_time_ns, NS_PER_S)
+        self.publisher.publish(self._clock(clock=self._time(sec=sec, nanosec=nanosec)))
         self.last_wall, self.last_ns = now, log_time_ns
         self.published += 1
 
