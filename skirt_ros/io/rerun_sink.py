@@ -194,7 +194,7 @@ class RerunSink:
                         pa.list_(_BYTES)) for n in FIELD_ARRAY_NAMES]
         self._display_factors = [FILM_DISPLAY[n][1] for n in FIELD_ARRAY_NAMES]
         self._overlay_columns = [STATE_SCALAR_NAMES.index(n) for n in OVERLAID_FIELDS]
-        self._overlay_cycles = set()
+        self._overlay_fields = {}     # cycle -> arrow fields of its state_by_cycle batch
         self._cycle_history = []
         self._blueprint_sent = False
         self._mesh_field = _data_field(SKIRT_MESH_PATH, 'Mesh3D', 'vertex_colors', 'Color',
@@ -264,9 +264,8 @@ class RerunSink:
         if with_fields:
             j = self._n_field_rows
             self._field_times[j] = times
-            for k, name in enumerate(FIELD_ARRAY_NAMES):   # SI float64 -> display float32
-                np.multiply(getattr(result, name), self._display_factors[k],
-                            out=self._fields[k, j], casting='unsafe')
+            for k, name in enumerate(FIELD_ARRAY_NAMES):
+                self._fields[k, j] = getattr(result, name)   # SI float64 -> float32 copy
             self._n_field_rows += 1
         self.steps_logged += 1
         if (self._n_rows == self.batch_steps
@@ -381,22 +380,24 @@ class RerunSink:
         """Send the OVERLAID_FIELDS per cycle on crank_angle_in_cycle: one series per cycle."""
         for cycle in np.unique(times[:, 1]):
             rows = np.flatnonzero(times[:, 1] == cycle)
-            if cycle not in self._overlay_cycles:
-                self._overlay_cycles.add(cycle)
+            if cycle not in self._overlay_fields:
+                self._overlay_fields[cycle] = [_index_field(CRANK_IN_CYCLE_TIMELINE, pa.int64())]
                 for name in OVERLAID_FIELDS:
-                    self.recording.log(f'{STATE_BY_CYCLE_ROOT}/{name}/cycle_{cycle}',
-                                       rr.SeriesLines(names=f'cycle {cycle}'), static=True)
-            fields = [_index_field(CRANK_IN_CYCLE_TIMELINE, pa.int64())]
+                    entity = f'{STATE_BY_CYCLE_ROOT}/{name}/cycle_{cycle}'
+                    self.recording.log(entity, rr.SeriesLines(names=f'cycle {cycle}'),
+                                       static=True)
+                    self._overlay_fields[cycle].append(_data_field(
+                        entity, 'Scalars', 'scalars', 'Scalar', pa.list_(pa.float64())))
             arrays = [pa.array(times[rows, 3].copy())]
-            for name, column in zip(OVERLAID_FIELDS, self._overlay_columns):
-                fields.append(_data_field(f'{STATE_BY_CYCLE_ROOT}/{name}/cycle_{cycle}',
-                                          'Scalars', 'scalars', 'Scalar', pa.list_(pa.float64())))
-                arrays.append(_one_list_per_row(pa.array(values[column, rows].copy()),
-                                                len(rows)))
-            self._send(fields, arrays)
+            arrays += [_one_list_per_row(pa.array(values[column, rows].copy()), len(rows))
+                       for column in self._overlay_columns]
+            self._send(self._overlay_fields[cycle], arrays)
 
     def _send_fields(self, n):
         fields, arrays = self._index_columns(self._field_times[:n], in_cycle=True)
+        for k, factor in enumerate(self._display_factors):   # SI -> um, MPa, in one go
+            if factor != 1.0:
+                self._fields[k, :n] *= factor
         for k in range(len(FIELD_ARRAY_NAMES)):
             flat = self._fields[k, :n].reshape(-1).view(np.uint8)
             arrays.append(_one_list_per_row(_one_list_per_row(pa.array(flat), n, _BYTES), n))

@@ -192,8 +192,11 @@ def test_skirt_mesh_is_two_mirrored_lands_coloured_by_pressure(tmp_path):
     rows = temporal['/skirt/surface']
     assert len(rows) == 12
     lo, hi = DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa']
-    for row, step in zip(rows, steps):
-        mpa = (step.hydrodynamic_pressure_pa.reshape(-1)[index] * 1e-6).astype(np.float32)
+    entity = '/' + film_image_path('hydrodynamic_pressure_pa')
+    for row, image_row, step in zip(rows, temporal[entity], steps):
+        mpa = decode_image(image_row, static, entity).reshape(-1)[index]   # as the image shows
+        assert_allclose(mpa, step.hydrodynamic_pressure_pa.reshape(-1)[index] * 1e-6,
+                        rtol=1e-6)
         expected = pressure_colors(mpa, (lo * 1e-6, hi * 1e-6))
         assert_array_equal(row['Mesh3D:vertex_colors'], expected)
     lo, hi = DEFAULT_VALUE_RANGES['hydrodynamic_pressure_pa']
