@@ -3,7 +3,8 @@
 # under the root package (skirt_ros). Link this file into the workspace root,
 #   cd ~/skirt_ws && ln -s src/skirt_ros/colcon_defaults.yaml .
 # and a plain `colcon build` (test, list, ...) finds both packages. colcon reads
-# ./colcon_defaults.yaml of the directory it runs in (colcon-defaults >= 0.2.9).
+# ./colcon_defaults.yaml of the directory it runs in (colcon-defaults 0.2.9, as pinned in
+# requirements.txt, does; an older one needs --base-paths . src/skirt_ros/msg_defs).
 build:
   base-paths: [., src/*/msg_defs]
 test:
