@@ -1,13 +1,15 @@
 """
 Node skirt_solver: the piston-skirt solver stepped live by crank angle and pressure.
 
-Subscribes /engine/crank_angle (skirt_msgs/CrankAngle), /engine/cylinder_pressure
-(sensor_msgs/FluidPressure) and /engine/crank_pressure_block (skirt_msgs/CrankPressureBlock,
-the same samples in blocks) best effort; publishes /skirt/state every step,
-/skirt/film every film_every_n_steps steps (not for a step that did not converge) and
-/skirt/cycle every cycle (QoS in qos.py), /diagnostics, and /skirt/status (the startup
-handshake, node_status.py). Callbacks only validate and queue (stepping.py holds the
-bad-input policy); the solver runs in a worker thread (solver_worker.py).
+Subscribes engine/crank_angle (skirt_msgs/CrankAngle), engine/cylinder_pressure
+(sensor_msgs/FluidPressure) and engine/crank_pressure_block (skirt_msgs/CrankPressureBlock,
+the same samples in blocks) best effort; publishes skirt/state every step, skirt/film
+(and skirt/film_image/<field>, sensor_msgs/Image) every film_every_n_steps steps (not
+for a step that did not converge), skirt/cycle every cycle (QoS in qos.py),
+/diagnostics, and skirt/status (the startup handshake, node_status.py). Names are
+relative (skirt_ros/topics.py): a namespace moves them all. Callbacks only validate
+and queue (stepping.py holds the bad-input policy); the solver runs in a worker
+thread (solver_worker.py).
 """
 
 import math
@@ -24,30 +26,30 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure
+from sensor_msgs.msg import Image
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField, SkirtState
 
 from skirt_ros import node_diagnostics
 from skirt_ros import node_status
+from skirt_ros import topics
+from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.core.results import FIELD_ARRAY_NAMES
 from skirt_ros.core.simulation import Simulation
+from skirt_ros.io import film_image
 from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
+from skirt_ros.io.config_file import default_config_dir
 from skirt_ros.io.config_file import load_oils
 from skirt_ros.node_params import check_command_line, command_line_overrides, declare
 from skirt_ros.node_params import ros_init_error, SOLVER_NODE_PARAMETERS
+from skirt_ros.node_params import unknown_parameter_warnings
 from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
 from skirt_ros.solver_worker import SolverWorker
 from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
-BLOCK_TOPIC = '/engine/crank_pressure_block'
-STATE_TOPIC = '/skirt/state'
-FILM_TOPIC = '/skirt/film'
-CYCLE_TOPIC = '/skirt/cycle'
-DIAGNOSTICS_TOPIC = '/diagnostics'
 # A step whose eccentricity exceeds this many radial clearances has run away.
 RUNAWAY_CLEARANCES = 2.0
 # One callback takes at most this many queued samples, so the other topic is served too.
@@ -64,9 +66,12 @@ class SkirtSolverNode(Node):
         super().__init__('skirt_solver',
                          parameter_overrides=command_line_overrides(argv, table))
         self.oils = load_oils()
+        self.get_logger().info(f'package configuration: {default_config_dir()}')
         oil_choices = oil_name_parameter(self.oils).choices
         values = declare(self, PARAMETERS, choices={'oil.name': oil_choices})
         self.settings = declare(self, SOLVER_NODE_PARAMETERS)
+        for text in unknown_parameter_warnings(self):
+            self.get_logger().warning(text)
         self.config = SimConfig.from_flat(values, self.oils)
         s = self.settings
         try:
@@ -84,16 +89,24 @@ class SkirtSolverNode(Node):
         self.mcap = self._open_mcap(s['mcap_path'])
         self.log_inputs = self.mcap is not None and s['mcap_log_inputs']
         self.rerun = self._open_rerun(s['rerun'], s['rerun_target'])
-        self.state_pub = self.create_publisher(SkirtState, STATE_TOPIC, OUTPUT_QOS)
-        self.film_pub = self.create_publisher(FilmField, FILM_TOPIC, OUTPUT_QOS)
-        self.cycle_pub = self.create_publisher(CycleSummary, CYCLE_TOPIC, CYCLE_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+        self.state_pub = self.create_publisher(SkirtState, topics.STATE, OUTPUT_QOS)
+        self.film_pub = self.create_publisher(FilmField, topics.FILM, OUTPUT_QOS)
+        self.cycle_pub = self.create_publisher(CycleSummary, topics.CYCLE, CYCLE_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               DIAGNOSTICS_QOS)
-        self.status_pub = self.create_publisher(DiagnosticStatus, node_status.STATUS_TOPIC,
+        self.status_pub = self.create_publisher(DiagnosticStatus, topics.STATUS,
                                                 node_status.STATUS_QOS)
         self._namesakes = 0
+        self.image_pubs = {}
+        if s['film_images']:
+            self.image_pubs = {name: self.create_publisher(Image, topics.film_image(name),
+                                                           OUTPUT_QOS)
+                               for name in FIELD_ARRAY_NAMES}
         self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
         # Load (or compile) the solver's kernels now, not on the first step at the bench.
+        if not kernels_cached():
+            self.get_logger().info('compiling the solver kernels once, about 2 min (numba '
+                                   'caches them; a colcon build or make setup does it ahead)')
         seconds = load_kernels()
         self.get_logger().info(f'solver kernels ready in {seconds:.1f} s')
         self.worker = SolverWorker(Simulation.from_config(self.config), self.queue, self._publish,
@@ -101,14 +114,14 @@ class SkirtSolverNode(Node):
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.BEST_EFFORT)
         self.crank_sub = self.create_subscription(
-            CrankAngle, CRANK_TOPIC, self._on_crank, input_qos, raw=True,
+            CrankAngle, topics.CRANK_ANGLE, self._on_crank, input_qos, raw=True,
             event_callbacks=self._matched_events())
         self.pressure_sub = self.create_subscription(
-            FluidPressure, PRESSURE_TOPIC, self._on_pressure, input_qos, raw=True,
+            FluidPressure, topics.CYLINDER_PRESSURE, self._on_pressure, input_qos, raw=True,
             event_callbacks=self._matched_events())
         self.block_sub = self.create_subscription(
-            CrankPressureBlock, BLOCK_TOPIC, self._on_block, input_qos, raw=True,
-            event_callbacks=self._matched_events())
+            CrankPressureBlock, topics.CRANK_PRESSURE_BLOCK, self._on_block, input_qos,
+            raw=True, event_callbacks=self._matched_events())
         self._rejected_seen = {}
         self._rejected_total_seen = 0
         self._last_warn = {}
@@ -131,9 +144,8 @@ class SkirtSolverNode(Node):
 
     def _publish_status(self, state):
         """Publish (and log) the status: state and the publishers each input reader matched."""
-        matched = {CRANK_TOPIC: self.crank_sub.get_publisher_count(),
-                   PRESSURE_TOPIC: self.pressure_sub.get_publisher_count(),
-                   BLOCK_TOPIC: self.block_sub.get_publisher_count()}
+        matched = {sub.topic_name: sub.get_publisher_count()
+                   for sub in (self.crank_sub, self.pressure_sub, self.block_sub)}
         values = {'mcap_path': self.mcap.path if self.mcap is not None else ''}
         msg = node_status.status_msg(state, matched, values)
         try:
@@ -141,7 +153,7 @@ class SkirtSolverNode(Node):
         except Exception:  # noqa: B902 rclpy raises RCLError once shut down
             return
         if self.mcap is not None:
-            self.mcap.write(node_status.STATUS_TOPIC, msg, time.time_ns())
+            self.mcap.write(self.status_pub.topic_name, msg, time.time_ns())
 
     def _check_namesakes(self):
         """Warn when another node of this node's name and namespace is on the domain."""
@@ -169,14 +181,11 @@ class SkirtSolverNode(Node):
             logger.close()
             raise ConfigError(f'mcap_path = {path!r}: {logger.error}')
         register_topics(logger, with_inputs=self.settings['mcap_log_inputs'],
-                        with_diagnostics=True)
+                        with_diagnostics=True, resolve=self.resolve_topic_name)
         if logger.rotated_to:
             self.get_logger().warning(f'mcap_path {path} existed: the previous log was '
                                       f'moved to {logger.rotated_to} (logs are never '
                                       'overwritten)')
-        if self.settings['mcap_log_inputs']:
-            from rclpy.qos import qos_profile_sensor_data
-            logger.register(BLOCK_TOPIC, CrankPressureBlock, qos_profile_sensor_data)
         self.get_logger().info(f'logging to {path}')
         return logger
 
@@ -235,7 +244,7 @@ class SkirtSolverNode(Node):
         except Exception:  # noqa: B902 rclpy's deserializer raises several types
             return self._queue_rejected('malformed')
         if self.log_inputs:
-            self.mcap.write(CRANK_TOPIC, data, time.time_ns(), stamp_ns)
+            self.mcap.write(self.crank_sub.topic_name, data, time.time_ns(), stamp_ns)
         ready = self.stepper.add_crank(stamp_ns, angle_deg, speed_rpm)
         if ready or self.stepper.rejected_total != self._rejected_total_seen:
             self._queue(ready)
@@ -246,7 +255,7 @@ class SkirtSolverNode(Node):
         except Exception:  # noqa: B902 rclpy's deserializer raises several types
             return self._queue_rejected('malformed')
         if self.log_inputs:
-            self.mcap.write(PRESSURE_TOPIC, data, time.time_ns(), stamp_ns)
+            self.mcap.write(self.pressure_sub.topic_name, data, time.time_ns(), stamp_ns)
         ready = self.stepper.add_pressure(stamp_ns, pressure_pa)
         if ready or self.stepper.rejected_total != self._rejected_total_seen:
             self._queue(ready)
@@ -257,7 +266,7 @@ class SkirtSolverNode(Node):
         except Exception:  # noqa: B902 rclpy's deserializer raises several types
             return self._queue_rejected('malformed')
         if self.log_inputs:
-            self.mcap.write(BLOCK_TOPIC, data, time.time_ns(),
+            self.mcap.write(self.block_sub.topic_name, data, time.time_ns(),
                             messages.time_to_ns(msg.header.stamp))
         self._queue(self.stepper.add_block(msg.stamp_ns, msg.crank_angle_deg,
                                            msg.cylinder_pressure_pa, msg.speed_rpm))
@@ -296,21 +305,29 @@ class SkirtSolverNode(Node):
         now_ns = time.time_ns()
         film = self.steps_published % self.film_every_n_steps == 0
         self.steps_published += 1
+        frame_id = self.settings['frame_id']
         valid = self._judge(result)
-        out = [(STATE_TOPIC, self.state_pub, messages.step_to_state_msg(result, stamp))]
+        out = [(self.state_pub, messages.step_to_state_msg(result, stamp, frame_id))]
         if film and not valid:
             self.outcomes['films_withheld'] += 1
+            film = False
         elif film:
-            out.append((FILM_TOPIC, self.film_pub, messages.step_to_film_msg(result, stamp)))
+            out.append((self.film_pub, messages.step_to_film_msg(result, stamp, frame_id)))
         if summary is not None:
-            out.append((CYCLE_TOPIC, self.cycle_pub, messages.cycle_to_msg(summary, stamp)))
-        for topic, pub, msg in out:
+            out.append((self.cycle_pub, messages.cycle_to_msg(summary, stamp, frame_id)))
+        for pub, msg in out:
             try:
                 pub.publish(msg)
             except Exception:  # noqa: B902 rclpy raises RCLError once shut down
                 return
             if self.mcap is not None:
-                self.mcap.write(topic, msg, now_ns, request.stamp_ns)
+                self.mcap.write(pub.topic_name, msg, now_ns, request.stamp_ns)
+        if film and self.image_pubs:
+            for name, image in film_image.film_images(result, stamp, frame_id).items():
+                try:
+                    self.image_pubs[name].publish(image)
+                except Exception:  # noqa: B902 rclpy raises RCLError once shut down
+                    return
         if self.rerun is not None:
             self.rerun.log_step(result, request.stamp_ns)
             if summary is not None:
@@ -451,7 +468,7 @@ class SkirtSolverNode(Node):
         msg = node_diagnostics.diagnostic_array(stats, clock.to_msg())
         self.diag_pub.publish(msg)
         if self.mcap is not None:
-            self.mcap.write(DIAGNOSTICS_TOPIC, msg, time.time_ns(), clock.nanoseconds)
+            self.mcap.write(topics.DIAGNOSTICS, msg, time.time_ns(), clock.nanoseconds)
 
 
 def main(args=None):

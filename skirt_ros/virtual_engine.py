@@ -35,6 +35,7 @@ from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
 from skirt_ros import node_status
+from skirt_ros import topics
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
@@ -42,10 +43,8 @@ from skirt_ros.core.pressure_model import trace_unit_warnings
 from skirt_ros.io.messages import time_from_ns
 from skirt_ros.node_params import check_command_line, command_line_overrides, declare
 from skirt_ros.node_params import ros_init_error, table_for
+from skirt_ros.node_params import unknown_parameter_warnings
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
-BLOCK_TOPIC = '/engine/crank_pressure_block'
 
 ENGINE_NODE_PARAMETERS = (
     Parameter('resolution_deg', 1.0, float, 0.0, 90.0, unit='deg',
@@ -73,7 +72,7 @@ ENGINE_NODE_PARAMETERS = (
               description='pacing timer period; each tick publishes the samples due'),
     Parameter('block_samples', 0, int, 0, 100000, low_inclusive=True,
               description='publish CrankPressureBlock messages of this many samples on '
-                          '/engine/crank_pressure_block instead of the per-sample topics '
+                          'engine/crank_pressure_block instead of the per-sample topics '
                           '(0 = per-sample topics)'),
 )
 
@@ -159,6 +158,8 @@ class VirtualEngine(Node):
             argv, table + ENGINE_NODE_PARAMETERS))
         values = declare(self, table)
         values.update(declare(self, ENGINE_NODE_PARAMETERS))
+        for text in unknown_parameter_warnings(self):
+            self.get_logger().warning(text)
         self.values = values
         engine_cfg = EngineConfig.from_flat(values)
         model_cfg = PressureModelConfig.from_flat(values)
@@ -173,17 +174,17 @@ class VirtualEngine(Node):
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
         self.block_samples = values['block_samples']
         if self.block_samples:
-            self.block_pub = self.create_publisher(CrankPressureBlock, BLOCK_TOPIC, qos)
+            self.block_pub = self.create_publisher(CrankPressureBlock, topics.CRANK_PRESSURE_BLOCK, qos)
             self._input_publishers = (self.block_pub,)
         else:
-            self.crank_pub = self.create_publisher(CrankAngle, CRANK_TOPIC, qos)
-            self.pressure_pub = self.create_publisher(FluidPressure, PRESSURE_TOPIC, qos)
+            self.crank_pub = self.create_publisher(CrankAngle, topics.CRANK_ANGLE, qos)
+            self.pressure_pub = self.create_publisher(FluidPressure, topics.CYLINDER_PRESSURE, qos)
             self._input_publishers = (self.crank_pub, self.pressure_pub)
         self._crank_cdr = crank_angle_writer('crankshaft')
         self._pressure_cdr = fluid_pressure_writer('cylinder')
         self.node_status = None
         if values['wait_for_node']:
-            self.create_subscription(DiagnosticStatus, node_status.STATUS_TOPIC,
+            self.create_subscription(DiagnosticStatus, topics.STATUS,
                                      self._on_node_status, node_status.STATUS_QOS)
         self.rate_factor = values['rate_factor']
         self.published = 0
@@ -203,8 +204,8 @@ class VirtualEngine(Node):
             return False
         if not self.values['wait_for_node']:
             return True
-        topics = (BLOCK_TOPIC,) if self.block_samples else (CRANK_TOPIC, PRESSURE_TOPIC)
-        counts = {topic: self.count_publishers(topic) for topic in topics}
+        counts = {pub.topic_name: self.count_publishers(pub.topic_name)
+                  for pub in self._input_publishers}
         return node_status.inputs_matched(self.node_status, counts)
 
     def _tick(self):

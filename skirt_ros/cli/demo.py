@@ -22,13 +22,15 @@ import sys
 import tempfile
 import time
 
+from skirt_ros import topics
 from skirt_ros.core.config import ConfigError
 from skirt_ros.processes import reserve_domain_id, stop_process
 
 TABLE = ('cycle', 'n_steps', 'fmep_pa', 'friction_work_j', 'mean_power_loss_w', 'min_moft_m',
          'max_hydrodynamic_pressure_pa', 'periodic_residual')
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
+# The node's input topics in the root namespace, as its log records them.
+CRANK_TOPIC = topics.absolute(topics.CRANK_ANGLE)
+PRESSURE_TOPIC = topics.absolute(topics.CYLINDER_PRESSURE)
 RATE_FACTOR_MAX = 1000.0    # virtual_engine's rate_factor range: (0, 1000]
 
 
@@ -260,11 +262,11 @@ class DemoRun:
         rclpy.init(context=context, domain_id=self.domain_id)
         node = rclpy.create_node('skirt_demo', context=context)
         self.cycle_sub = node.create_subscription(
-            CycleSummary, '/skirt/cycle',
+            CycleSummary, topics.CYCLE,
             lambda m: self.summaries.append(cycle_msg_to_summary(m)), CYCLE_QOS)
         node.create_subscription(DiagnosticStatus, node_status.STATUS_TOPIC,
                                  lambda m: setattr(self, 'status', m), node_status.STATUS_QOS)
-        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(node)

@@ -11,15 +11,16 @@ live node adds its solver lag); publish time = the step's stamp.
 
 from dataclasses import dataclass
 
+from skirt_ros import topics
 from skirt_ros.io import mcap_read
 from skirt_ros.stepping import CrankStepper
 
-CRANK_TOPIC = '/engine/crank_angle'
-PRESSURE_TOPIC = '/engine/cylinder_pressure'
-STATE_TOPIC = '/skirt/state'
-FILM_TOPIC = '/skirt/film'
-CYCLE_TOPIC = '/skirt/cycle'
-DIAGNOSTICS_TOPIC = '/diagnostics'
+# The live node's topics in the root namespace, as logs record them.
+CRANK_TOPIC = topics.absolute(topics.CRANK_ANGLE)
+PRESSURE_TOPIC = topics.absolute(topics.CYLINDER_PRESSURE)
+STATE_TOPIC = topics.absolute(topics.STATE)
+FILM_TOPIC = topics.absolute(topics.FILM)
+CYCLE_TOPIC = topics.absolute(topics.CYCLE)
 
 
 @dataclass(frozen=True)
@@ -72,27 +73,33 @@ def offline_steps(simulation, samples, stepper=None):
             yield sample, request, result, simulation.pop_cycle_summary()
 
 
-def register_topics(logger, with_inputs=True, with_diagnostics=False):
+def register_topics(logger, with_inputs=True, with_diagnostics=False, resolve=topics.absolute):
     """
     Register the live node's topics (and QoS) with an McapLogger.
 
-    with_diagnostics: also /diagnostics and the node's /skirt/status (the live node).
+    resolve(relative name) gives the recorded name: the root namespace by default, a
+    node's Node.resolve_topic_name for its namespace and remappings.
+    with_diagnostics: also /diagnostics and the node's skirt/status (the live node).
     """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
-    from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+    from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField
+    from skirt_msgs.msg import SkirtState
     from skirt_ros import node_status
     from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
     if with_inputs:
-        logger.register(CRANK_TOPIC, CrankAngle, qos_profile_sensor_data)
-        logger.register(PRESSURE_TOPIC, FluidPressure, qos_profile_sensor_data)
-    logger.register(STATE_TOPIC, SkirtState, OUTPUT_QOS)
-    logger.register(FILM_TOPIC, FilmField, OUTPUT_QOS)
-    logger.register(CYCLE_TOPIC, CycleSummary, CYCLE_QOS)
+        logger.register(resolve(topics.CRANK_ANGLE), CrankAngle, qos_profile_sensor_data)
+        logger.register(resolve(topics.CYLINDER_PRESSURE), FluidPressure,
+                        qos_profile_sensor_data)
+        logger.register(resolve(topics.CRANK_PRESSURE_BLOCK), CrankPressureBlock,
+                        qos_profile_sensor_data)
+    logger.register(resolve(topics.STATE), SkirtState, OUTPUT_QOS)
+    logger.register(resolve(topics.FILM), FilmField, OUTPUT_QOS)
+    logger.register(resolve(topics.CYCLE), CycleSummary, CYCLE_QOS)
     if with_diagnostics:
-        logger.register(DIAGNOSTICS_TOPIC, DiagnosticArray, DIAGNOSTICS_QOS)
-        logger.register(node_status.STATUS_TOPIC, DiagnosticStatus, node_status.STATUS_QOS)
+        logger.register(topics.DIAGNOSTICS, DiagnosticArray, DIAGNOSTICS_QOS)
+        logger.register(resolve(topics.STATUS), DiagnosticStatus, node_status.STATUS_QOS)
 
 
 def write_offline_outputs(logger, steps, samples_logged=(), *, film_every_n_steps=1,

@@ -5,11 +5,10 @@ The browser test drives Debian's headless Chromium over --remote-debugging-pipe
 (no extra package, no debugging port) and keeps its screenshot in the test's tmp dir.
 """
 
-import base64
-import fcntl
+import importlib.util
 import json
 import os
-import shutil
+from pathlib import Path
 import signal
 import socket
 import subprocess
@@ -22,26 +21,24 @@ from skirt_ros.core.results import CycleSummary, StepResult
 from skirt_ros.io.rerun_sink import (
     DEFAULT_VALUE_RANGES, private_rerun_env, rerun_cli_path, RerunSink, wait_for_port)
 
-CHROMIUM_CANDIDATES = ('/usr/lib/chromium/chromium', 'chromium-headless-shell', 'chromium')
-INSTALL_HINT = 'apt-get install -y chromium'
-WINDOW = (1280, 800)
-VIRIDIS_TOP_RGB = (253, 231, 37)   # film_thickness_m at the top of its range
+VIRIDIS_TOP_RGB = (253, 231, 37)   # film_thickness at the top of its range
+REPO = Path(__file__).resolve().parents[2]
 
 
-def find_chromium():
-    """Return the Chromium binary (Debian's real one, not its wrapper script), or None."""
-    for name in CHROMIUM_CANDIDATES:
-        path = name if os.path.isabs(name) else shutil.which(name)
-        if path and os.access(path, os.X_OK):
-            return path
-    return None
+def _load_tool(name):
+    """Import tools/<name>.py (the screenshot tool shares its headless browser)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / 'tools' / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def free_port():
-    """Return a TCP port nobody listens on at 127.0.0.1 right now."""
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
+screenshot_tool = _load_tool('rerun_screenshot')
+Browser, find_chromium, free_port = (screenshot_tool.Browser, screenshot_tool.find_chromium,
+                                     screenshot_tool.free_port)
+CHROMIUM_CANDIDATES, INSTALL_HINT, WINDOW = (screenshot_tool.CHROMIUM_CANDIDATES,
+                                             screenshot_tool.INSTALL_HINT,
+                                             screenshot_tool.WINDOW)
 
 
 def listen_addresses(port):
@@ -68,87 +65,6 @@ def film_step(k):
                       film_thickness_m=top * full, hydrodynamic_pressure_pa=0 * full,
                       fill_fraction=full, contact_pressure_pa=0 * full,
                       elastic_deformation_m=0 * full)
-
-
-class Browser:
-    """Headless Chromium driven through the DevTools protocol on a pipe (fds 3 and 4)."""
-
-    def __init__(self, binary, user_data_dir):
-        """Start Chromium with the required flags and attach to a fresh page."""
-        to_child, self._to_chromium = os.pipe()
-        self._from_chromium, from_child = os.pipe()
-
-        def wire_fds():
-            a = fcntl.fcntl(to_child, fcntl.F_DUPFD, 10)
-            b = fcntl.fcntl(from_child, fcntl.F_DUPFD, 10)
-            os.dup2(a, 3)
-            os.dup2(b, 4)
-
-        flags = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
-                 '--no-first-run', '--disable-background-networking',
-                 '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
-                 # Only loopback: no name resolves, so the page cannot call anywhere else.
-                 '--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1',
-                 f'--user-data-dir={user_data_dir}', '--remote-debugging-pipe',
-                 f'--window-size={WINDOW[0]},{WINDOW[1]}', 'about:blank']
-        self.process = subprocess.Popen([binary, *flags], preexec_fn=wire_fds, close_fds=False,
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        os.close(to_child)
-        os.close(from_child)
-        self._buffer, self._id = b'', 0
-        target = self.call('Target.createTarget', url='about:blank')['targetId']
-        self.session = self.call('Target.attachToTarget', targetId=target,
-                                 flatten=True)['sessionId']
-
-    def call(self, method, session=None, **params):
-        """Send one command and return its result (events are skipped)."""
-        self._id += 1
-        message = {'id': self._id, 'method': method, 'params': params}
-        if session:
-            message['sessionId'] = session
-        os.write(self._to_chromium, json.dumps(message).encode() + b'\0')
-        while True:
-            while b'\0' in self._buffer:
-                raw, self._buffer = self._buffer.split(b'\0', 1)
-                reply = json.loads(raw)
-                if reply.get('id') == self._id:
-                    if 'error' in reply:
-                        raise RuntimeError(f'{method}: {reply["error"]}')
-                    return reply['result']
-            chunk = os.read(self._from_chromium, 1 << 20)
-            if not chunk:
-                raise RuntimeError('chromium closed the debugging pipe')
-            self._buffer += chunk
-
-    def page(self, method, **params):
-        """Call a command on the attached page."""
-        return self.call(method, session=self.session, **params)
-
-    def evaluate(self, expression):
-        """Return the value of a JavaScript expression on the page."""
-        return self.page('Runtime.evaluate', expression=expression,
-                         returnByValue=True)['result'].get('value')
-
-    def screenshot(self, path):
-        """Save a PNG screenshot and return it as an (h, w, 3) uint8 array."""
-        from PIL import Image
-
-        data = base64.b64decode(self.page('Page.captureScreenshot', format='png')['data'])
-        with open(path, 'wb') as f:
-            f.write(data)
-        with Image.open(path) as image:
-            return np.asarray(image.convert('RGB'))
-
-    def close(self):
-        """Stop Chromium and close the pipes."""
-        self.process.terminate()
-        try:
-            self.process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
-        os.close(self._to_chromium)
-        os.close(self._from_chromium)
 
 
 @pytest.fixture
@@ -229,16 +145,16 @@ def test_serve_refuses_a_busy_port():
             RerunSink.from_mode('serve', f'127.0.0.1:{port}:{free_port()}')
 
 
-def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
+def render_film_image(url, tmp_path):
+    """Open url in headless Chromium until the film image shows; return what it saw."""
     binary = find_chromium()
     if binary is None:
         pytest.skip(f'no Chromium found ({", ".join(CHROMIUM_CANDIDATES)}); '
                     f'install it with: {INSTALL_HINT}')
-    sink = served_sink[0]
     browser = Browser(binary, tmp_path / 'chromium-profile')
     shot = tmp_path / 'viewer.png'
     try:
-        browser.page('Page.navigate', url=sink.viewer_url)
+        browser.page('Page.navigate', url=url)
         start = time.monotonic()
         while True:
             time.sleep(1.0)
@@ -258,5 +174,65 @@ def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
     assert canvas_width >= WINDOW[0]
     assert pixels.shape[1] == WINDOW[0]
     assert colours > 200, 'the viewer drew no UI'
-    # The film_thickness_m view shows its whole image in viridis' top colour.
+    # The film_thickness_um view shows its whole image in viridis' top colour.
     assert bright >= 2000, f'film image not rendered (see {shot})'
+
+
+def test_web_viewer_renders_the_served_film_image(served_sink, tmp_path):
+    render_film_image(served_sink[0].viewer_url, tmp_path)
+
+
+def test_a_saved_recording_is_viewed_headless_over_loopback(tmp_path):
+    """docs/RERUN.md's headless way: rerun --serve-web --bind 127.0.0.1 FILE.rrd."""
+    path = tmp_path / 'saved.rrd'
+    sink = RerunSink.from_mode('save', str(path))
+    for k in range(144):
+        sink.log_step(film_step(k))
+    sink.close()
+    grpc_port, web_port = free_port(), free_port()
+    server, url = screenshot_tool.serve_recording(
+        path, grpc_port, web_port, env=private_rerun_env(tmp_path / 'cli-home'))
+    try:
+        for port in (grpc_port, web_port):
+            assert listen_addresses(port) == ['0100007F'], port
+        render_film_image(url, tmp_path)
+    finally:
+        server.terminate()
+        server.wait(timeout=20)
+
+
+def http_status(url):
+    """GET url without any proxy; return the HTTP status."""
+    import urllib.request
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    with opener.open(url, timeout=10) as reply:
+        return reply.status
+
+
+def test_sim_serve_keeps_serving_until_ctrl_c(tmp_path):
+    import sys
+
+    grpc_port, web_port = free_port(), free_port()
+    sim = subprocess.Popen(
+        [sys.executable, '-m', 'skirt_ros.cli.main', 'sim', '--cycles', '1', '--quiet',
+         '--rerun', 'serve', '--rerun-target', f'127.0.0.1:{grpc_port}:{web_port}',
+         '--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
+         '--set', 'solver.step_deg=10', '--set', 'solver.firing_window_deg=[]'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    try:
+        lines = []
+        deadline = time.monotonic() + 120
+        while not any('until Ctrl-C' in line for line in lines):
+            assert time.monotonic() < deadline and sim.poll() is None, ''.join(lines)
+            lines.append(sim.stdout.readline())
+        time.sleep(5.0)    # it used to stop 3 s after the run
+        assert sim.poll() is None
+        assert http_status(f'http://127.0.0.1:{web_port}/') == 200
+        assert listen_addresses(grpc_port) == ['0100007F']
+    finally:
+        sim.send_signal(signal.SIGINT)
+        out, _ = sim.communicate(timeout=60)
+    assert sim.returncode == 0, out
+    assert 'converged (periodic)' in out
+    assert listen_addresses(grpc_port) == [] and listen_addresses(web_port) == []
