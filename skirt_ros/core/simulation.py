@@ -417,13 +417,12 @@ class Simulation:
         sets = self.sets.copy()
         amplitudes = None if self.modal_amplitudes_m is None else self.modal_amplitudes_m.copy()
         return (self.e.copy(), self.e_rate.copy(), self._history, self.content_m, sets,
-                self.elastic_m.copy(), amplitudes, list(self._points), list(self._fields),
-                self.solver_counts.copy())
+                self.elastic_m.copy(), amplitudes, list(self._points), list(self._fields))
 
     def _restore(self, saved):
         """Return to a snapshot."""
         (self.e, self.e_rate, self._history, self.content_m, sets, self.elastic_m,
-         self.modal_amplitudes_m, points, fields, _) = saved
+         self.modal_amplitudes_m, points, fields) = saved
         self._points, self._fields = list(points), list(fields)
         self.sets = sets.copy()
         self.e, self.e_rate = self.e.copy(), self.e_rate.copy()
