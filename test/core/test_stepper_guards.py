@@ -131,26 +131,28 @@ def test_guard_names_a_film_below_the_bound():
     assert 'Couette' in guards.failure_reason(along, **kwargs)
 
 
+@pytest.mark.parametrize('skirt', [['--rigid'], ['--set', 'elastic.enabled=true']])
 @pytest.mark.parametrize('overrides', [
     ['--oil', 'SAE-50', '--set', 'piston.profile.rise_m=0'],
     ['--set', 'engine.pin_offset_m=0'],
     ['--oil', 'SAE-20', '--rpm', '4000', '--set', 'piston.profile.rise_m=5e-6'],
 ])
-def test_the_issue_reproducers_end_periodic_on_a_coarse_grid(overrides, tmp_path, capsys):
-    """The three commands of issue 14 (coarse grid): periodic, physical, exit 0."""
+def test_the_issue_reproducers_end_periodic_on_a_coarse_grid(overrides, skirt, tmp_path,
+                                                               capsys):
+    """The three commands of issue 14 (coarse grid), rigid and elastic: periodic, exit 0."""
     out = tmp_path / 'x.json'
     argv = ['sim', '--until-periodic', '--quiet', '--json', str(out),
-            '--set', 'grid.n_axial=15', '--set', 'grid.n_circumferential=6'] + overrides
+            '--set', 'grid.n_axial=15', '--set', 'grid.n_circumferential=6'] + overrides + skirt
     assert main(argv) == 0, capsys.readouterr().err
     data = json.loads(out.read_text())
-    assert data['converged'] and data['failure_reason'] == ''
+    assert data['converged'] and data['failure_reason'] == '' and data['failed_steps'] == 0
     assert min(data['last_cycle']['moft_m']) > 0.0
     assert data['cycles'][-1]['fmep_pa'] > 0.0
 
 
 def test_a_failed_run_exits_1_with_one_line(tmp_path, capsys):
     """A design without a physical state: exit 1 and a one-line reason, no traceback."""
-    argv = ['sim', '--cycles', '1', '--quiet', '--set', 'grid.n_axial=8',
+    argv = ['sim', '--cycles', '1', '--quiet', '--rigid', '--set', 'grid.n_axial=8',
             '--set', 'grid.n_circumferential=5', '--set', 'solver.step_deg=10',
             '--set', 'pressure_model.heat_release_j=100000']
     code = main(argv)
@@ -169,7 +171,7 @@ def test_run_cycles_reports_the_failure_reason():
 
 def test_the_study_marks_a_failed_case_with_its_reason(tmp_path, capsys):
     """A study case the stepper fails is reported by name with the reason, and not cached."""
-    argv = ['study', 'oils', '--oils', 'SAE-30', '--set', 'grid.n_axial=8',
+    argv = ['study', 'oils', '--oils', 'SAE-30', '--rigid', '--set', 'grid.n_axial=8',
             '--set', 'grid.n_circumferential=5', '--set', 'solver.step_deg=20', '--cycles', '1',
             '--set', 'pressure_model.heat_release_j=100000', '--out', str(tmp_path / 'out'),
             '--jobs', '1', '--quiet']
