@@ -137,8 +137,7 @@ def test_guard_names_a_film_below_the_bound():
     ['--set', 'engine.pin_offset_m=0'],
     ['--oil', 'SAE-20', '--rpm', '4000', '--set', 'piston.profile.rise_m=5e-6'],
 ])
-def test_the_issue_reproducers_end_periodic_on_a_coarse_grid(overrides, skirt, tmp_path,
-                                                               capsys):
+def test_the_issue_reproducers_end_periodic_on_a_coarse_grid(overrides, skirt, tmp_path, capsys):
     """The three commands of issue 14 (coarse grid), rigid and elastic: periodic, exit 0."""
     out = tmp_path / 'x.json'
     argv = ['sim', '--until-periodic', '--quiet', '--json', str(out),
