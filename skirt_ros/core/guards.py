@@ -11,12 +11,13 @@ The bounds, and why they are where they are:
   height; the contact correlations (MODEL 6) are fits for 0 <= delta = Omega - h
   <= Omega and say nothing beyond. The land solve floors the film at
   reynolds.H_FLOOR_M (1 nm), and a "solution" below zero film is an artefact of
-  that floor (squeeze pressures of 1e2-1e12 MPa on a 1 nm gap).
+  that floor (squeeze pressures of 1e2-1e12 MPa on a 1 nm gap). The 2 % (70 nm
+  for the default Omega) keeps every accepted film far above that floor.
 - Eccentricities and tilt: each end of the skirt may move at most as far as its
   gap allows, |e| <= c + q(y) + max h_e(y) - h_min; the tilt follows from the two.
-- Pressures and loads: finite, p >= 0, and below MAX_PRESSURE_PA (an order of
-  magnitude above the hardness of a piston aluminium alloy, ~1 GPa), so the
-  loads are bounded by MAX_PRESSURE_PA times the land area.
+- Pressures and loads: finite and below MAX_PRESSURE_PA (an order of magnitude
+  above the hardness of a piston aluminium alloy, ~1 GPa), the loads below
+  MAX_PRESSURE_PA times the land area; p >= 0 by the active set.
 - Friction: the parts that dissipate by themselves oppose the sliding: the
   boundary part -C_f sgn(U) P_c and the film's Couette part mu U theta / h
   (it turns with the sliding only where h < 0). The Poiseuille shear
