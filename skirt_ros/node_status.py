@@ -14,6 +14,8 @@ time its input readers match or lose a publisher. A producer starts once the sta
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from skirt_ros import topics
+
 # Its name in the root namespace (logs, tests); nodes use the relative topics.STATUS.
 STATUS_TOPIC = topics.absolute(topics.STATUS)
 STATUS_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
