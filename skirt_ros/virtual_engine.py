@@ -38,8 +38,8 @@ from skirt_ros import node_status
 from skirt_ros import topics
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
-from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
 from skirt_ros.core.pressure_model import trace_unit_warnings
+from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
 from skirt_ros.io.messages import time_from_ns
 from skirt_ros.node_params import check_command_line, command_line_overrides, declare
 from skirt_ros.node_params import ros_init_error, table_for
@@ -174,7 +174,8 @@ class VirtualEngine(Node):
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=reliability)
         self.block_samples = values['block_samples']
         if self.block_samples:
-            self.block_pub = self.create_publisher(CrankPressureBlock, topics.CRANK_PRESSURE_BLOCK, qos)
+            self.block_pub = self.create_publisher(CrankPressureBlock,
+                                                   topics.CRANK_PRESSURE_BLOCK, qos)
             self._input_publishers = (self.block_pub,)
         else:
             self.crank_pub = self.create_publisher(CrankAngle, topics.CRANK_ANGLE, qos)
