@@ -10,6 +10,7 @@ bad-input policy); the solver runs in a worker thread (solver_worker.py).
 """
 
 import math
+import signal
 import sys
 import time
 
@@ -437,6 +438,9 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
+        # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.close()
             node.destroy_node()

@@ -14,6 +14,7 @@ topics (node_status.py): a writer that sees a reader does not mean the reader se
 
 from dataclasses import replace
 import math
+import signal
 import sys
 import time
 
@@ -251,6 +252,9 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
+        # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -30,6 +30,7 @@ TABLE = ('cycle', 'n_steps', 'fmep_pa', 'friction_work_j', 'mean_power_loss_w', 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
 RATE_FACTOR_MAX = 1000.0    # virtual_engine's rate_factor range: (0, 1000]
+ENGINE_EXIT_S = 10.0        # time the engine has to exit by itself once every cycle is in
 
 
 def add_arguments(parser):
@@ -273,6 +274,11 @@ class DemoRun:
         except KeyboardInterrupt:
             print('skirt demo: interrupted', file=sys.stderr)
         finally:
+            if ok:      # the engine ends by itself after its last sample: let it
+                try:
+                    self.engine.wait(ENGINE_EXIT_S)
+                except subprocess.TimeoutExpired:
+                    pass
             rc_engine = stop_process(self.engine) if self.engine is not None else 0
             rc_solver = stop_process(self.solver)
             self.executor.shutdown()
