@@ -18,6 +18,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -33,6 +34,7 @@ from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmFie
 from skirt_ros import node_diagnostics
 from skirt_ros import node_status
 from skirt_ros import topics
+from skirt_ros.core import guards
 from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
@@ -51,8 +53,6 @@ from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
 from skirt_ros.solver_worker import SolverWorker
 from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
 
-# A step whose eccentricity exceeds this many radial clearances has run away.
-RUNAWAY_CLEARANCES = 2.0
 # One callback takes at most this many queued samples, so the other topic is served too.
 DRAIN_MAX = 256
 RUNTIME_KEYS = ('oil.', 'contact.boundary_friction_coefficient', 'film_every_n_steps')
@@ -340,17 +340,23 @@ class SkirtSolverNode(Node):
 
         Such a step's state still goes out (converged = false says so); its film does not.
         """
-        clearance = self.config.piston.radial_clearance_m
-        eccentricity = max(abs(result.eccentricity_top_m), abs(result.eccentricity_bottom_m))
-        runaway = not (math.isfinite(eccentricity) and math.isfinite(result.friction_force_n)
-                       and eccentricity <= RUNAWAY_CLEARANCES * clearance)
+        # Runaway: outside the gap that clearance, profile and deformation leave (the
+        # stepper's own guard, core/guards.py), or not finite. A fixed multiple of the
+        # clearance would flag a barrel-profiled elastic skirt that is physical.
+        limits = guards.eccentricity_limits_m(
+            self.config.piston.radial_clearance_m, self.worker.simulation.profile_m,
+            np.asarray(result.elastic_deformation_m), 0.0)
+        ends = (result.eccentricity_top_m, result.eccentricity_bottom_m)
+        runaway = not (all(math.isfinite(e) for e in ends)
+                       and math.isfinite(result.friction_force_n)
+                       and all(abs(e) <= (1.0 + 1e-9) * lim for e, lim in zip(ends, limits)))
         if result.converged and not runaway:
             return True
         reason = getattr(result, 'failure_reason', '') or 'not converged'
         if runaway:
             self.outcomes['runaway'] += 1
-            reason = (f'runaway: eccentricity {eccentricity:.3g} m against a '
-                      f'{clearance:.3g} m clearance ({reason})')
+            reason = (f'runaway: eccentricities {ends[0]:.3g}, {ends[1]:.3g} m outside the '
+                      f'gap ({limits[0]:.3g}, {limits[1]:.3g} m) ({reason})')
         self.outcomes['not_converged'] += not result.converged
         self.outcomes['last_failure'] = (f'step at {result.crank_angle_deg:g} deg of cycle '
                                          f'{result.cycle}: {reason}')
