@@ -7,14 +7,15 @@ Run-time settings (oil, boundary friction) are applied between two steps.
 
 The solver never integrates across a gap in the input: a step that follows a
 gap (StepRequest.after_gap), or that does not advance the solver by exactly one
-step_deg, starts the solver afresh from the piston's state
-(`Simulation.resume_after_gap`). The queue's cycle skipping keeps one step_deg
-by construction (the motion is periodic), so it does not count as a gap.
+step_deg, starts the solver afresh (`Simulation.resume_after_gap`). The queue's
+cycle skipping keeps one step_deg by construction (the motion is periodic), so it
+does not count as a gap.
 """
 
-import math
 import threading
 import time
+
+from skirt_ros.stepping import follows_a_gap
 
 
 class SolverWorker:
@@ -71,22 +72,13 @@ class SolverWorker:
                 continue
             self.solve(request)
 
-    def follows_a_gap(self, request):
-        """Tell whether request must not be integrated from the solver's last step."""
-        sim = self.simulation
-        if sim.crank_angle_deg is None:
-            return False
-        if request.after_gap:
-            return True
-        advance_deg = (request.crank_angle_deg - sim.crank_angle_deg) % 720.0
-        return not math.isclose(advance_deg, sim.config.solver.step_deg, abs_tol=1e-9)
-
     def solve(self, request):
         """Step the solver for one request and hand the result on (the worker's loop body)."""
         self._apply_settings()
         t0 = time.perf_counter()
         try:
-            if self.follows_a_gap(request):
+            sim = self.simulation
+            if follows_a_gap(request, sim.crank_angle_deg, sim.config.solver.step_deg):
                 self.simulation.resume_after_gap()
                 self.gaps_resumed += 1
             result = self.simulation.step(request.crank_angle_deg,

@@ -128,6 +128,22 @@ class StepRequest:
     after_gap: bool = False
 
 
+def follows_a_gap(request, solver_angle_deg, step_deg):
+    """
+    Tell whether a solver last stepped at solver_angle_deg must restart before request.
+
+    True when the request says it follows a gap, or when it does not advance the
+    solver by exactly one step_deg (a step across lost input); False for a solver
+    that has not stepped yet (None). The queue's cycle skipping keeps one step_deg.
+    """
+    if solver_angle_deg is None:
+        return False
+    if request.after_gap:
+        return True
+    advance_deg = (request.crank_angle_deg - solver_angle_deg) % FULL_CYCLE_DEG
+    return not math.isclose(advance_deg, step_deg, abs_tol=1e-9)
+
+
 # One accepted crank sample, its angle unwrapped (counting on past 720 deg).
 _Crank = namedtuple('_Crank', ['stamp_ns', 'unwrapped_deg', 'speed_rpm'])
 

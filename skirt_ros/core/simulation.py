@@ -147,23 +147,20 @@ class Simulation:
 
     def resume_after_gap(self):
         """
-        Restart the time integration after a gap in the input, keeping the piston's state.
+        Start afresh after a gap in the input: centred piston at rest, full film.
 
         The live node calls it when its input had a gap (lost samples, a stalled or
-        restarted producer): integrating across the gap as one step ran away. The
-        cycle in progress closes as a partial cycle; the eccentricities, their rates
-        and the cavitated sets stay; the BDF2 history, the fields that predict the
-        next cavitated sets, the error estimate's points and the last angle and
-        pressure go, so the next step starts like a first step (backward Euler from
-        a full film) at its own crank angle.
+        restarted producer). Integrating across the gap as one step ran away, and so
+        did restarting from the piston's state before the gap: that state belongs to
+        another crank angle (80 gaps in 72,000 deg at 1000 rpm: 1957 of 7894 steps
+        not converged, eccentricity 8e98 m; from the centre: none). The cycle in
+        progress closes as a partial cycle; the cycle count, the last cycle (for the
+        periodic residual) and the elastic modes stay.
         """
         self.close_cycle()
-        self._history = None
-        self._fields = []
-        self._points = []
-        self.crank_angle_deg = None
-        self._pressure_pa = None
-        self.last = None
+        kept = (self.cycle, self._previous_cycle, self._summary, self._modal)
+        self.reset()
+        self.cycle, self._previous_cycle, self._summary, self._modal = kept
 
     # ------------------------------------------------------------------------ stepping
     def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):

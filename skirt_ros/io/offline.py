@@ -12,7 +12,7 @@ live node adds its solver lag); publish time = the step's stamp.
 from dataclasses import dataclass
 
 from skirt_ros.io import mcap_read
-from skirt_ros.stepping import CrankStepper
+from skirt_ros.stepping import CrankStepper, follows_a_gap
 
 CRANK_TOPIC = '/engine/crank_angle'
 PRESSURE_TOPIC = '/engine/cylinder_pressure'
@@ -67,6 +67,10 @@ def offline_steps(simulation, samples, stepper=None):
         else:
             ready = stepper.add_pressure(sample.stamp_ns, sample.pressure_pa)
         for request in ready:
+            # As the live node's worker: never one step across a gap in the input.
+            if follows_a_gap(request, simulation.crank_angle_deg,
+                             simulation.config.solver.step_deg):
+                simulation.resume_after_gap()
             result = simulation.step(request.crank_angle_deg, request.cylinder_pressure_pa,
                                      request.speed_rpm)
             yield sample, request, result, simulation.pop_cycle_summary()

@@ -65,16 +65,13 @@ def test_a_300_deg_gap_restarts_the_solver_instead_of_one_300_deg_step():
     assert math.isfinite(full.fmep_pa) and 0 < full.fmep_pa < 1e5
 
 
-def test_resume_after_gap_keeps_the_piston_state_and_drops_the_history():
-    # A resumed step equals the first step of a fresh Simulation started from the
-    # same piston state: the eccentricities, their rates and the cavitated sets.
+def test_resume_after_gap_starts_afresh_and_keeps_the_cycle_count():
+    # A resumed step equals the first step of a fresh Simulation at that angle.
     pressure = CylinderPressureModel(CONFIG.engine, CONFIG.pressure_model)
     resumed = Simulation(CONFIG)
     for k in range(41):
         resumed.step(5.0 * k, float(pressure.pressure_pa(5.0 * k)), RPM)
     fresh = Simulation(CONFIG)
-    fresh.e, fresh.e_rate, fresh.sets = resumed.e.copy(), resumed.e_rate.copy(), \
-        resumed.sets.copy()
     resumed.resume_after_gap()
     for phi in (500.0, 505.0, 510.0):
         a = resumed.step(phi, float(pressure.pressure_pa(phi)), RPM)
@@ -84,8 +81,34 @@ def test_resume_after_gap_keeps_the_piston_state_and_drops_the_history():
             assert getattr(a, name) == getattr(b, name), (phi, name)
         np.testing.assert_array_equal(a.hydrodynamic_pressure_pa, b.hydrodynamic_pressure_pa)
     summary = resumed.pop_cycle_summary()    # the 41 steps before the gap: a partial cycle
-    assert summary.cycle == 0 and a.cycle == 1
+    assert summary.cycle == 0 and a.cycle == 1 and b.cycle == 0
     assert resumed.pop_cycle_summary() is None
+
+
+def test_many_gaps_never_run_away():
+    # Bursts of 100-700 lost deg (80 gaps in 100 cycles) at 1000 rpm, on the default
+    # 30 x 8 grid: restarting from the piston's state before each gap ran away at the
+    # 60th gap (step 5922: 1957 of 7894 steps not converged, eccentricity 8e98 m).
+    import random
+    rng = random.Random(1)
+    config = SimConfig.from_flat({'grid.n_axial': 30, 'grid.n_circumferential': 8})
+    pressure = CylinderPressureModel(config.engine, config.pressure_model)
+    stepper = CrankStepper()
+    worker, out = make_worker(config)
+    d = 0
+    while d < 100 * 720:
+        if rng.random() < 0.002:
+            d += rng.randint(100, 700)
+        t = T0_NS + round(d * NS_PER_DEG)
+        for r in (stepper.add_pressure(t, float(pressure.pressure_pa(d % 720)))
+                  + stepper.add_crank(t, float(d % 720), RPM)):
+            worker.solve(r)
+        d += 1
+    assert worker.gaps_resumed == 80 and out['errors'] == []
+    clearance = CONFIG.piston.radial_clearance_m
+    for _, res in out['results']:
+        assert res.converged, res.crank_angle_deg
+        assert max(abs(res.eccentricity_top_m), abs(res.eccentricity_bottom_m)) < 2 * clearance
 
 
 def test_the_worker_resumes_on_any_advance_but_one_step():
