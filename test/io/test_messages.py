@@ -30,7 +30,7 @@ def distinct_step():
     values = {}
     for i, f in enumerate(dataclasses.fields(StepResult)):
         if f.name in STATE_SCALAR_NAMES:
-            values[f.name] = {int: 1000 + i, bool: False}.get(f.type, 0.5 + 1.25 * i)
+            values[f.name] = {int: 1000 + i, bool: bool(i % 2)}.get(f.type, 0.5 + 1.25 * i)
     values['axial_position_m'] = np.linspace(0.0, 0.0338, N_AXIAL)
     values['theta_rad'] = rng.uniform(-1.0, 4.0, N_CIRC)
     for name in FIELD_ARRAY_NAMES:
