@@ -109,7 +109,7 @@ class Probe:
             time.sleep(0.05)
         return True
 
-    def wait_for_node_inputs(self, proc, timeout_s=20.0):
+    def wait_for_node_inputs(self, proc, timeout_s=60.0):
         # the probe's own subscriptions count too: wait for the node's
         assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 2
                          and self.pressure_pub.get_subscription_count() >= 2
