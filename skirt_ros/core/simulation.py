@@ -177,6 +177,9 @@ class Simulation:
         kept = (self.cycle, self._previous_cycle, self._summary, self._modal)
         self.reset()
         self.cycle, self._previous_cycle, self._summary, self._modal = kept
+        if self._modal is not None:
+            # The kept modes describe the undeformed skirt of reset() with zero amplitudes.
+            self.modal_amplitudes_m = np.zeros(len(self._modal[2]))
 
     # ------------------------------------------------------------------------ stepping
     def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):
