@@ -31,7 +31,7 @@ skirt_solver:
   ros__parameters:
     piston:
       skirt_length_m: 0.0338        # [T2] L
-      skirt_angle_deg: 37.5         # [T2] theta_s, half arc of each land
+      skirt_angle_deg: 52.5         # [T2, read] theta_s = 90 - 37.5: half arc of each land
       radial_clearance_m: 20.5e-6   # [T2] c
       pin_to_skirt_top_m: 0.0125    # [T2] a
       cg_to_skirt_top_m: 0.0015     # [T2] b
@@ -41,7 +41,7 @@ skirt_solver:
       profile:
         kind: parabola              # parabola | table
         min_position_frac: 0.6      # [ours] minimum of the barrel at 60 % of L
-        rise_m: 15.0e-6             # [ours] rise at the farther skirt end
+        rise_m: 20.0e-6             # [ours] rise at the farther skirt end (range 8-25 um)
         table_axial_position_m: [0.0]   # used when kind = table
         table_profile_m: [0.0]
     oil:

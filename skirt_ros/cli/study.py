@@ -82,7 +82,7 @@ def add_arguments(parser):
     _add_common(p)
     slugs = ','.join(item.slug for item in OPEN_INPUTS)
     p.add_argument('--inputs', default=slugs, help=f'open inputs to vary (default all: {slugs})')
-    p = sub.add_parser('paper', help="Kellaci et al. (2010): Table 3, figures and claims")
+    p = sub.add_parser('paper', help='Kellaci et al. (2010): Table 3, figures and claims')
     _add_common(p)
     p.add_argument('--snapshot-deg', default=DEFAULT_SNAPSHOTS,
                    help=f'crank angles of the film snapshots (default {DEFAULT_SNAPSHOTS})')

@@ -89,8 +89,9 @@ PARAMETERS = (
        'heat released into the gas per cycle (0 = motored)', low_inclusive=True),
     # piston
     _p('piston.skirt_length_m', 0.0338, float, 0.0, 0.5, 'm', 'skirt length L'),
-    _p('piston.skirt_angle_deg', 37.5, float, 0.0, 90.0, 'deg',
-       'half arc theta_s of each land (thrust and anti-thrust)'),
+    _p('piston.skirt_angle_deg', 52.5, float, 0.0, 90.0, 'deg',
+       "half arc theta_s of each land (thrust and anti-thrust); the paper's skirt angle "
+       "of 37.5 deg read as the gap from each land's edge to the pin axis (docs/PAPER.md)"),
     _p('piston.radial_clearance_m', 20.5e-6, float, 0.0, 1e-3, 'm', 'radial clearance c'),
     _p('piston.pin_to_skirt_top_m', 0.0125, float, -0.5, 0.5, 'm',
        'axial distance a from the skirt top down to the pin axis', low_inclusive=True),
@@ -107,7 +108,7 @@ PARAMETERS = (
               description='axial skirt profile q(y): parabola or table'),
     _p('piston.profile.min_position_frac', 0.6, float, 0.0, 1.0, '',
        'position of the parabola minimum as a fraction of L', low_inclusive=True),
-    _p('piston.profile.rise_m', 15.0e-6, float, 0.0, 1e-3, 'm',
+    _p('piston.profile.rise_m', 20.0e-6, float, 0.0, 1e-3, 'm',
        'parabola rise at the farther skirt end', low_inclusive=True),
     _p('piston.profile.table_axial_position_m', [0.0], list, unit='m',
        description='profile table: axial positions from the skirt top (kind = table)'),
@@ -177,7 +178,7 @@ PARAMETERS = (
        low_inclusive=True),
     # elastic
     Parameter('elastic.enabled', True, bool,
-              description='elastic skirt on (the paper\'s model) or off (rigid, --rigid)'),
+              description="elastic skirt on (the paper's model) or off (rigid, --rigid)"),
     _p('elastic.youngs_modulus_pa', 7.0e10, float, 0.0, 1e13, 'Pa', 'skirt Young modulus'),
     _p('elastic.poisson_ratio', 0.33, float, 0.0, 0.5, '', 'skirt Poisson ratio',
        low_inclusive=True, high_inclusive=False),

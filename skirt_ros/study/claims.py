@@ -56,7 +56,7 @@ def trend_claims(summaries):
 
 
 def expansion_peak_claim(series):
-    """The maximum hydrodynamic pressure during expansion, about 31, 17 and 12 MPa."""
+    """Check the maximum hydrodynamic pressure during expansion: about 31, 17 and 12 MPa."""
     ours, paper = [], []
     for oil in OILS_BY_VISCOSITY:
         if oil not in series:
@@ -160,7 +160,7 @@ def cavitation_side_claims(fields):
 
 
 def cavitation_viscosity_claim(fields):
-    """The cavitated zone shrinks as viscosity rises (SAE-20 against SAE-30, Fig. 14)."""
+    """Check that the cavitated zone shrinks as viscosity rises (SAE-20 to SAE-30, Fig. 14)."""
     shares = {}
     for oil in ('SAE-20', 'SAE-30'):
         f = fields[oil]

@@ -96,12 +96,12 @@ def save(fig, path):
     return [path, vector]
 
 
-def outside_legend(fig, ncols=None):
-    """Put one legend of the first axes' lines above the axes, outside the data."""
+def outside_legend(fig):
+    """Put one legend of the first axes' lines right of the axes, outside the data."""
     handles, labels = fig.axes[0].get_legend_handles_labels()
     if handles:
-        fig.legend(handles, labels, loc='outside upper center', fontsize='small',
-                   ncols=ncols or min(len(labels), 4), frameon=False)
+        fig.legend(handles, labels, loc='outside right upper', fontsize='small',
+                   frameon=False)
 
 
 def crank_angle_figure(names, curves, title=''):
@@ -217,7 +217,7 @@ def stribeck_figure(curves, edges, title=''):
 
 
 def cf_figure(curves, title=''):
-    """Return FMEP (kPa) against the boundary friction coefficient; curves = [(label, cf, fmep)]."""
+    """Return FMEP (kPa) against the boundary friction coefficient; curves: (label, cf, fmep)."""
     fig = new_figure(7.0, 4.8)
     ax = fig.subplots()
     for label, cf, fmep in curves:
@@ -240,7 +240,8 @@ def tornado_figure(rows, oils, inputs, title=''):
 
     rows are study.sensitivity.sensitivity_rows; one axes per oil (row) and figure
     (column), one bar per input and end, in % of the value at the defaults, the
-    inputs sorted by their largest effect.
+    inputs sorted by their largest effect. A run that diverged (row['physical'] false)
+    has no bar; its input's label says so.
     """
     fig = new_figure(13.0, 1.0 + 0.32 * len(inputs) * len(oils) + 0.8 * len(oils))
     axes = fig.subplots(len(oils), len(FIGURES), squeeze=False, sharey='row')
@@ -248,16 +249,21 @@ def tornado_figure(rows, oils, inputs, title=''):
     for i, oil in enumerate(oils):
         for j, name in enumerate(FIGURES):
             ax = axes[i, j]
-            spread = [max(abs(by_key[(item.name, end, oil)][f'change_{name}'])
-                          for end in ('low', 'high')) for item in inputs]
+            change = {(item.name, end): by_key[(item.name, end, oil)][f'change_{name}']
+                      if by_key[(item.name, end, oil)]['physical'] else np.nan
+                      for item in inputs for end in ('low', 'high')}
+            spread = [np.nanmax([abs(change[(item.name, end)]) for end in ('low', 'high')]
+                                + [0.0]) for item in inputs]
             order = np.argsort(spread)
             ys = np.arange(len(inputs))
             for end, offset in (('low', -0.18), ('high', 0.18)):
-                values = [100.0 * by_key[(inputs[k].name, end, oil)][f'change_{name}']
-                          for k in order]
-                ax.barh(ys + offset, values, height=0.36, color=END_COLOURS[end],
-                        label=f'{end} end of the range')
-            ax.set_yticks(ys, [inputs[k].name for k in order], fontsize='small')
+                values = [100.0 * change[(inputs[k].name, end)] for k in order]
+                ax.barh(ys + offset, np.nan_to_num(values), height=0.36,
+                        color=END_COLOURS[end], label=f'{end} end of the range')
+            names = [inputs[k].name + (' (a run diverged)' if any(
+                np.isnan(change[(inputs[k].name, end)]) for end in ('low', 'high')) else '')
+                for k in order]
+            ax.set_yticks(ys, names, fontsize='small')
             ax.axvline(0.0, color='black', lw=0.8)
             ax.grid(True, axis='x', alpha=0.3)
             label, unit, _ = DISPLAY[name]

@@ -17,7 +17,7 @@ from skirt_ros.study.table3 import FIGURES
 from skirt_ros.study.table3 import markdown_table
 from skirt_ros.study.table3 import side_by_side
 
-SENSITIVITY_COLUMNS = ('input', 'end', 'value', 'oil') + FIGURES + tuple(
+SENSITIVITY_COLUMNS = ('input', 'end', 'value', 'oil', 'physical') + FIGURES + tuple(
     f'change_{name}' for name in FIGURES)
 TABLE3_COLUMNS = ('oil', 'figure', 'paper', 'ours', 'relative_error', 'within_goal')
 CLAIM_COLUMNS = ('name', 'paper', 'ours', 'holds')
@@ -40,8 +40,8 @@ def write_sensitivity(out, cases, results):
     base = {oil: r.summary for oil, r in plain.items()}
     ends = {(c.tags['input'], c.tags['end'], c.tags['oil']): r.summary for c, r in other}
     inputs = [INPUT_BY_SLUG[s] for s in dict.fromkeys(c.tags['input'] for c, _ in other)]
-    rows = sensitivity_rows(inputs, base, ends)
-    base_rows = [{'input': 'defaults', 'end': '', 'value': '', 'oil': oil,
+    rows = sensitivity_rows(inputs, base, ends, float(cases[0].flat['piston.radial_clearance_m']))
+    base_rows = [{'input': 'defaults', 'end': '', 'value': '', 'oil': oil, 'physical': True,
                   **{n: float(s[n]) for n in FIGURES}, **{f'change_{n}': 0.0 for n in FIGURES}}
                  for oil, s in base.items()]
     files = [out / 'sensitivity.csv']

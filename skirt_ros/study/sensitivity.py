@@ -51,18 +51,21 @@ def _scaled(key, factor):
 
 
 def _grid(factor):
+    """Key changes: factor times the nodes each way (at least the 4 the grid allows)."""
     def changes(flat):
-        return {'grid.n_axial': int(round(flat['grid.n_axial'] * factor)),
-                'grid.n_circumferential': int(round(flat['grid.n_circumferential'] * factor))}
+        return {'grid.n_axial': max(4, int(round(flat['grid.n_axial'] * factor))),
+                'grid.n_circumferential': max(4, int(round(
+                    flat['grid.n_circumferential'] * factor)))}
     return changes
 
 
 OPEN_INPUTS = (
+    # The default reads 37.5 deg as the gap from a land's edge to the pin axis (52.5 deg).
     OpenInput('skirt_angle', 'skirt angle reading', {'piston.skirt_angle_deg': 18.75},
-              {'piston.skirt_angle_deg': 52.5}, '37.5° is the whole arc of a land (θ_s 18.75°)',
-              'lands end 37.5° from the pin axis (θ_s 52.5°)'),
-    OpenInput('profile_rise', 'profile rise', {'piston.profile.rise_m': 8e-6},
-              {'piston.profile.rise_m': 25e-6}, '8 µm', '25 µm'),
+              {'piston.skirt_angle_deg': 37.5}, '37.5° is the whole arc of a land (θ_s 18.75°)',
+              '37.5° is the half arc of a land (θ_s 37.5°)'),
+    OpenInput('profile_rise', 'profile rise', {'piston.profile.rise_m': 10e-6},
+              {'piston.profile.rise_m': 25e-6}, '10 µm', '25 µm'),
     OpenInput('profile_minimum', 'profile minimum position',
               {'piston.profile.min_position_frac': 0.4},
               {'piston.profile.min_position_frac': 0.75}, '0.40 L', '0.75 L'),
@@ -93,19 +96,32 @@ OPEN_INPUTS = (
 )
 
 
-def sensitivity_rows(inputs, base, ends):
+def physical(summary, clearance_m):
+    """
+    Tell whether a run's figures are physical: 0 < MOFT < 10 c, p_max < 1 GPa, finite loss.
+
+    A run outside these bounds has diverged (a stepper failure, issue 14); its
+    changes are reported but not drawn.
+    """
+    moft, p_max = float(summary['min_moft_m']), float(summary['max_hydrodynamic_pressure_pa'])
+    loss = float(summary['mean_power_loss_w'])
+    return bool(0.0 < moft < 10.0 * clearance_m and 0.0 <= p_max < 1e9 and np.isfinite(loss))
+
+
+def sensitivity_rows(inputs, base, ends, clearance_m):
     """
     Return one row per input, end and oil: the Table 3 figures and their change.
 
     base maps oil -> last-cycle summary at the defaults; ends maps (input name,
-    end, oil) -> summary. change_<figure> is (end - base) / base.
+    end, oil) -> summary, keyed by the input slug. change_<figure> is (end - base) / base.
     """
     rows = []
     for item in inputs:
         for end, label in (('low', item.low_label), ('high', item.high_label)):
             for oil, reference in base.items():
-                summary = ends[(item.name, end, oil)]
-                row = {'input': item.name, 'end': end, 'value': label, 'oil': oil}
+                summary = ends[(item.slug, end, oil)]
+                row = {'input': item.name, 'end': end, 'value': label, 'oil': oil,
+                       'physical': physical(summary, clearance_m)}
                 for name in FIGURES:
                     row[name] = float(summary[name])
                     row[f'change_{name}'] = (float(summary[name]) - float(reference[name])) \

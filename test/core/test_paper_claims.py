@@ -64,7 +64,7 @@ def test_side_by_side_is_the_relative_error_to_table_3():
 
 @pytest.fixture(scope='module')
 def runs():
-    """The three oils, default model (elastic), coarse grid, CYCLES cycles each."""
+    """Run the three oils: default model (elastic), coarse grid, CYCLES cycles each."""
     out = {}
     for oil in OILS:
         config = load_sim_config(None, list(COARSE) + [f'oil.name={oil}'])
@@ -85,6 +85,13 @@ def runs():
 
 def _summaries(runs):
     return {oil: r['summary'] for oil, r in runs.items()}
+
+
+def test_moft_rises_and_power_loss_rises_with_viscosity(runs):
+    """Table 3's MOFT and power-loss trends (docs/PAPER.md: they hold on every grid)."""
+    moft, _, power = claims.trend_claims(_summaries(runs))
+    assert moft.holds, moft.ours
+    assert power.holds, power.ours
 
 
 def test_viscosity_varies_about_two_times_between_tdc_and_bdc(runs):
@@ -108,8 +115,8 @@ def test_cavitated_zone_shrinks_from_sae20_to_sae30(runs):
     assert claim.holds, claim.ours
 
 
-NOT_REPRODUCED = ('docs/PAPER.md: the waviness contact carries the minimum film near firing '
-                  'TDC for every oil, so these do not follow viscosity as in the paper')
+NOT_REPRODUCED = ('docs/PAPER.md: the peak pressures of the three oils lie within a few % '
+                  'of each other; on this coarse grid SAE-20 peaks below SAE-30')
 
 
 @pytest.mark.xfail(strict=True, reason=NOT_REPRODUCED)

@@ -8,6 +8,7 @@ from skirt_ros.cli.main import main
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.runner import CYCLE_KEYS, LAST_CYCLE_KEYS, run_cycles
+from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import mcap_read, messages, offline
 
 COARSE = ['--set', 'grid.n_axial=8', '--set', 'grid.n_circumferential=5',
@@ -32,6 +33,24 @@ def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
     assert data['cycles'][1]['fmep_pa'] == pytest.approx(direct.cycles[1].fmep_pa, rel=1e-12)
 
 
+def test_sim_runs_the_elastic_skirt_by_default_and_rigid_with_the_flag(tmp_path):
+    """Default: the FE compliance of config/skirt.yaml; --rigid: the rigid Simulation."""
+    cfg = SimConfig.from_flat({'grid.n_axial': 8, 'grid.n_circumferential': 5,
+                               'solver.step_deg': 10.0, 'solver.substeps': 1,
+                               'solver.firing_window_deg': []})
+    assert cfg.elastic.enabled
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    fmep = {}
+    for flag, sim in (([], Simulation.from_config(cfg)), (['--rigid'], Simulation(cfg))):
+        out = tmp_path / f'sim{len(flag)}.json'
+        assert main(['sim', '--cycles', '1', '--quiet', '--json', str(out)] + COARSE + flag) == 0
+        direct = run_cycles(cfg, pressure, cycles=1, simulation=sim)
+        fmep[len(flag)] = json.loads(out.read_text())['cycles'][0]['fmep_pa']
+        assert fmep[len(flag)] == pytest.approx(direct.cycles[0].fmep_pa, rel=1e-12)
+    # the skirt's deformation changes the cycle (the rigid operator gives none)
+    assert abs(fmep[0] - fmep[1]) > 1e-3 * fmep[1]
+
+
 @pytest.mark.parametrize('args, text', [
     (['--set', 'piston.radial_clearance_m=-1e-5'], 'piston.radial_clearance_m'),
     (['--oil', 'SAE-99'], 'oil.name'),
@@ -50,7 +69,6 @@ def test_sim_on_a_recorded_log_writes_the_live_topics(tmp_path):
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
     from skirt_msgs.msg import CrankAngle
-    from skirt_ros.core.simulation import Simulation
     from skirt_ros.io.config_file import load_sim_config
     from skirt_ros.io.mcap_log import McapLogger
     overrides = ['grid.n_axial=8', 'grid.n_circumferential=5', 'solver.substeps=1']
@@ -86,8 +104,9 @@ def test_sim_on_a_recorded_log_writes_the_live_topics(tmp_path):
 def test_bench_json_counts_the_work_and_relates_the_times(tmp_path):
     """`skirt bench`: the work counters obey their invariants; the factor is engine / wall time."""
     out = tmp_path / 'bench.json'
-    assert main(['bench', '--cycles', '2', '--warmup-cycles', '0', '--json', str(out)]
-                + COARSE) == 0
+    # The rigid skirt: on this coarse grid the elastic one redoes a few steps near firing.
+    assert main(['bench', '--cycles', '2', '--warmup-cycles', '0', '--json', str(out),
+                 '--rigid'] + COARSE) == 0
     data = json.loads(out.read_text())
     assert data['steps_per_cycle'] == 72 and data['cycles_timed'] == 2
     # One sub-step per 10 deg step (substeps = 1, no firing window, nothing redone here);

@@ -22,8 +22,8 @@ from skirt_ros.cli.main import build_parser, main
 from skirt_ros.cli.study import plan_cases
 from skirt_ros.core.runner import LAST_CYCLE_KEYS
 from skirt_ros.study import cases, execute, plots, stribeck
-from skirt_ros.study.labels import SCALES
 from skirt_ros.study.cache import ResultCache
+from skirt_ros.study.labels import SCALES
 from skirt_ros.study.progress import CaseProgress
 from skirt_ros.study.tables import read_csv
 
@@ -103,7 +103,7 @@ def png_description(path):
 
 
 def unwrapped(label):
-    """A long label is drawn on two lines, broken before its unit."""
+    """Join a long label drawn on two lines (broken before its unit) into one."""
     return label.replace('\n[', ' [')
 
 
