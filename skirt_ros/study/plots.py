@@ -100,7 +100,7 @@ def outside_legend(fig):
     """Put one legend of the first axes' lines right of the axes, outside the data."""
     handles, labels = fig.axes[0].get_legend_handles_labels()
     if handles:
-        fig.legend(handles, labels, loc='outside right upper', fontsize='small',
+        fig.legend(handles, labels, loc='outside right center', fontsize='small',
                    frameon=False)
 
 

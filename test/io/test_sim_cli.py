@@ -104,14 +104,16 @@ def test_sim_on_a_recorded_log_writes_the_live_topics(tmp_path):
 def test_bench_json_counts_the_work_and_relates_the_times(tmp_path):
     """`skirt bench`: the work counters obey their invariants; the factor is engine / wall time."""
     out = tmp_path / 'bench.json'
-    # The rigid skirt: on this coarse grid the elastic one redoes a few steps near firing.
-    assert main(['bench', '--cycles', '2', '--warmup-cycles', '0', '--json', str(out),
-                 '--rigid'] + COARSE) == 0
+    assert main(['bench', '--cycles', '2', '--warmup-cycles', '0', '--json', str(out)]
+                + COARSE) == 0
     data = json.loads(out.read_text())
     assert data['steps_per_cycle'] == 72 and data['cycles_timed'] == 2
-    # One sub-step per 10 deg step (substeps = 1, no firing window, nothing redone here);
-    # every exact solve factors both lands at least once.
-    assert data['substeps_per_step'] == 1.0
+    # At least one sub-step per 10 deg step (substeps = 1, no firing window); a step the
+    # stepper redoes adds whole sub-steps, so their count over the 144 steps is an
+    # integer. Every exact solve factors both lands at least once.
+    assert data['substeps_per_step'] >= 1.0
+    substeps = data['substeps_per_step'] * 144
+    assert substeps == pytest.approx(round(substeps), abs=1e-9)
     assert data['land_solves_per_step'] >= data['substeps_per_step']
     assert data['factorizations_per_step'] >= 2 * data['land_solves_per_step']
     step_engine_s = 10.0 / (6.0 * data['speed_rpm'])

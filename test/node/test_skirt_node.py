@@ -130,6 +130,18 @@ class Probe:
         self.pressure_pub.publish(msg)
 
 
+@pytest.fixture(scope='module', autouse=True)
+def compliance_cached():
+    """
+    Build the default (elastic) model of GRID once, so its FE compliance is cached.
+
+    The node then reads the matrix from the cache (elastic.cache_dir empty: the user
+    cache) instead of solving the FE model while the probe waits for it to subscribe.
+    """
+    sim = Simulation.from_config(sim_config(*GRID))
+    assert sim.compliance.matrix.shape == (12 * 16, 12 * 16)
+
+
 @pytest.fixture(scope='module')
 def probe(ros_domain_id):
     import rclpy
@@ -422,8 +434,12 @@ def test_bad_input_is_counted_warned_once_and_the_node_keeps_running(probe, tmp_
     probe.diags.clear()
     log = tmp_path / 'node.log'
     mcap_path = tmp_path / 'bad.mcap'
+    # The input policy does not depend on the skirt model; the counts below assume a
+    # step far shorter than the 20 ms pressure timeout, which the rigid skirt gives
+    # (the elastic default's steps near firing come close to it under load).
     node = start('skirt_ros.skirt_node', log, *GRID, 'pressure_timeout_s:=0.02',
-                 'warn_throttle_s:=600.0', f'mcap_path:={mcap_path}', 'mcap_log_inputs:=false')
+                 'warn_throttle_s:=600.0', f'mcap_path:={mcap_path}', 'mcap_log_inputs:=false',
+                 'elastic.enabled:=false')
     try:
         probe.wait_for_node_inputs(node)
         for n, (kind, deg, value, speed) in enumerate(bad_input_script()):
@@ -474,9 +490,10 @@ def test_solver_behind_skips_whole_cycles_and_always_advances_one_step(probe, tm
     probe.diags.clear()
     # 60 sub-steps in every step make the solver (5.9 ms per step) several times slower
     # than the inputs (1.7 ms per step); 20 sub-steps (2.1 ms) were too close, and the test
-    # failed once in a full run.
+    # failed once in a full run. Those times are the rigid skirt's: the elastic one is ten
+    # times slower again, and solves too few steps in the run for a skip to show.
     node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID, 'step_queue_size:=10',
-                 'solver.substeps:=60', 'solver.firing_substeps:=60')
+                 'solver.substeps:=60', 'solver.firing_substeps:=60', 'elastic.enabled:=false')
     try:
         probe.wait_for_node_inputs(node)
         run_engine('cycles:=4', 'rate_factor:=0.5')
