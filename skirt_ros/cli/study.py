@@ -27,6 +27,7 @@ from skirt_ros.study.labels import case_title
 from skirt_ros.study.progress import CaseProgress
 from skirt_ros.study.sensitivity import INPUT_BY_SLUG
 from skirt_ros.study.sensitivity import OPEN_INPUTS
+from skirt_ros.study.table3 import PAPER_OILS
 
 DEFAULT_OILS = 'SAE-20,SAE-30,SAE-50'
 DEFAULT_SNAPSHOTS = '345,560'
@@ -179,9 +180,9 @@ def plan_cases(args):
                       tags={'input': item.slug, 'end': end}, **common)
             for item in parse_inputs(args.inputs) for end in ('low', 'high') for oil in oils]
     if args.study == 'paper':
-        if PAPER_CF_OIL not in oils:
-            raise UsageError(f'--oils {args.oils!r}: the paper study needs {PAPER_CF_OIL} '
-                             '(its C_f figure)')
+        if sorted(oils) != sorted(PAPER_OILS):
+            raise UsageError(f"--oils {args.oils!r}: the paper study runs the paper's oils, "
+                             + ','.join(PAPER_OILS))
         values = parse_numbers(args.cf_values, '--cf-values', 0.0, 1.0)
         return plain + [make_case(base, oils_table, oil=PAPER_CF_OIL, changes={CF_KEY: cf},
                                   label=f'{PAPER_CF_OIL} cf={cf:g}', tags={'cf': cf}, **common)
