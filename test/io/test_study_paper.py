@@ -30,8 +30,8 @@ def out(tmp_path_factory):
 def test_paper_study_tables_ours_beside_table_3(out):
     oils = {r['oil']: r for r in read_csv(out / 'paper' / 'oils.csv')}
     rows = read_csv(out / 'paper' / 'table3.csv')
-    assert [(r['oil'], r['figure']) for r in rows] == [(o, f) for o in PAPER_TABLE3
-                                                        for f in FIGURES]
+    expected = [(oil, name) for oil in PAPER_TABLE3 for name in FIGURES]
+    assert [(r['oil'], r['figure']) for r in rows] == expected
     for r in rows:
         ours, paper = float(r['ours']), float(r['paper'])
         assert ours == float(oils[r['oil']][r['figure']])
@@ -63,8 +63,8 @@ def test_sensitivity_changes_are_relative_to_the_defaults(out):
     oils = {r['oil']: r for r in read_csv(out / 'paper' / 'oils.csv')}
     assert sorted(base) == sorted(oils)
     ends = [r for r in rows if r['input'] != 'defaults']
-    assert [(r['end'], r['oil']) for r in ends] == [(e, o) for e in ('low', 'high')
-                                                    for o in PAPER_TABLE3]
+    expected = [(end, oil) for end in ('low', 'high') for oil in PAPER_TABLE3]
+    assert [(r['end'], r['oil']) for r in ends] == expected
     for r in ends:
         assert r['physical'] == 'true'
         for name in FIGURES:

@@ -106,8 +106,10 @@ class Probe:
             time.sleep(0.05)
         return True
 
-    def wait_for_node_inputs(self, proc, timeout_s=20.0):
-        # the probe's own subscriptions count too: wait for the node's
+    def wait_for_node_inputs(self, proc, timeout_s=60.0):
+        # the probe's own subscriptions count too: wait for the node's. The bound is
+        # generous: the node subscribes after loading its kernels and the elastic
+        # skirt's compliance, 7 s here idle and over 20 s under a full machine.
         assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 2
                          and self.pressure_pub.get_subscription_count() >= 2, timeout_s, proc)
         time.sleep(0.5)
