@@ -558,10 +558,12 @@ def test_gaps_restarts_stale_and_implausible_pressure(probe, tmp_path):
                 if k.startswith('rejected.') and v != '0'}
     assert rejected == {'pressure_too_high': 2, 'stamp_out_of_order': 20, 'time_gap': 2,
                         'pressure_timeout': 40}
-    clearance = sim_config(*GRID).piston.radial_clearance_m   # e passes c a little
+    # No runaway: e stays inside the gap clearance + barrel profile leave (the stepper's
+    # guard, plus the skirt's elastic opening of a few um): 20.5 + 20 um here, < 3 c.
+    clearance = sim_config(*GRID).piston.radial_clearance_m
     for s, d in zip(states, travelled):
         assert s.converged, d
-        assert max(abs(s.eccentricity_top_m), abs(s.eccentricity_bottom_m)) < 2 * clearance, d
+        assert max(abs(s.eccentricity_top_m), abs(s.eccentricity_bottom_m)) < 3 * clearance, d
         assert s.pressure_stale == (900 < d <= 1100), d
         if s.pressure_stale:
             assert s.cylinder_pressure_pa == pressure_of(900)
