@@ -67,7 +67,6 @@ class SkirtSolverNode(Node):
         super().__init__('skirt_solver',
                          parameter_overrides=command_line_overrides(argv, table))
         self.oils = load_oils()
-        self.get_logger().info(f'package configuration: {default_config_dir()}')
         oil_choices = oil_name_parameter(self.oils).choices
         values = declare(self, PARAMETERS, choices={'oil.name': oil_choices})
         self.settings = declare(self, SOLVER_NODE_PARAMETERS)
@@ -131,6 +130,8 @@ class SkirtSolverNode(Node):
         self.create_timer(s['diagnostics_period_s'], self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.worker.start()
+        # After every start-up check: a refused start prints its one line and nothing else.
+        self.get_logger().info(f'package configuration: {default_config_dir()}')
         self.get_logger().info(
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
@@ -183,6 +184,10 @@ class SkirtSolverNode(Node):
             raise ConfigError(f'mcap_path = {path!r}: {logger.error}')
         register_topics(logger, with_inputs=self.settings['mcap_log_inputs'],
                         with_diagnostics=True, resolve=self.resolve_topic_name)
+        if self.settings['mcap_log_inputs']:
+            from rclpy.qos import qos_profile_sensor_data
+            logger.register(self.resolve_topic_name(topics.CRANK_PRESSURE_BLOCK),
+                            CrankPressureBlock, qos_profile_sensor_data)
         if logger.rotated_to:
             self.get_logger().warning(f'mcap_path {path} existed: the previous log was '
                                       f'moved to {logger.rotated_to} (logs are never '

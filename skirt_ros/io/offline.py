@@ -88,15 +88,12 @@ def register_topics(logger, with_inputs=True, with_diagnostics=False, resolve=to
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
-    from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField
-    from skirt_msgs.msg import SkirtState
+    from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
     from skirt_ros import node_status
     from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
     if with_inputs:
         logger.register(resolve(topics.CRANK_ANGLE), CrankAngle, qos_profile_sensor_data)
         logger.register(resolve(topics.CYLINDER_PRESSURE), FluidPressure,
-                        qos_profile_sensor_data)
-        logger.register(resolve(topics.CRANK_PRESSURE_BLOCK), CrankPressureBlock,
                         qos_profile_sensor_data)
     logger.register(resolve(topics.STATE), SkirtState, OUTPUT_QOS)
     logger.register(resolve(topics.FILM), FilmField, OUTPUT_QOS)

@@ -29,9 +29,12 @@ def distinct_step():
     """Return a StepResult whose every scalar differs and whose fields are random."""
     rng = np.random.default_rng(7)
     values = {}
+    n_bools = 0
     for i, f in enumerate(dataclasses.fields(StepResult)):
         if f.name in STATE_SCALAR_NAMES:
-            values[f.name] = {int: 1000 + i, bool: bool(i % 2)}.get(f.type, 0.5 + 1.25 * i)
+            # the two bools (converged, pressure_stale) get different values: False, True
+            values[f.name] = {int: 1000 + i, bool: bool(n_bools % 2)}.get(f.type, 0.5 + 1.25 * i)
+            n_bools += f.type is bool
     values['failure_reason'] = 'film 0.01 um below 0.07 um'
     values['axial_position_m'] = np.linspace(0.0, 0.0338, N_AXIAL)
     values['theta_rad'] = rng.uniform(-1.0, 4.0, N_CIRC)
