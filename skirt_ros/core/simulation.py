@@ -177,9 +177,6 @@ class Simulation:
         kept = (self.cycle, self._previous_cycle, self._summary, self._modal)
         self.reset()
         self.cycle, self._previous_cycle, self._summary, self._modal = kept
-        if self._modal is not None:
-            # The kept modes describe the undeformed skirt of reset() with zero amplitudes.
-            self.modal_amplitudes_m = np.zeros(len(self._modal[2]))
 
     # ------------------------------------------------------------------------ stepping
     def step(self, crank_angle_deg, cylinder_pressure_pa, speed_rpm):
@@ -469,8 +466,13 @@ class Simulation:
             # elastic skirt with the signature compile_kernels compiled (no 5 min compile).
             self._modal = (self.compliance, np.ascontiguousarray(vectors),
                            np.ascontiguousarray(op.eigenvalues_m_per_n))
-            self.modal_amplitudes_m = vectors.reshape(op.rank, -1) @ self.elastic_m.ravel()
-        return self._modal[1], self._modal[2]
+        vectors, compliances = self._modal[1], self._modal[2]
+        # Amplitudes of the current deformation: also after a restore to a state taken
+        # before the modes existed (a failed first step) or a restart (resume_after_gap).
+        if self.modal_amplitudes_m is None or self.modal_amplitudes_m.size != compliances.size:
+            self.modal_amplitudes_m = (vectors.reshape(compliances.size, -1)
+                                       @ self.elastic_m.ravel())
+        return vectors, compliances
 
     def _contact_shear(self, u_piston):
         """Boundary shear per contact pressure: -C_f sign(u_piston), opposing the sliding."""
