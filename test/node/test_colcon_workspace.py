@@ -152,7 +152,7 @@ def test_installed_nodes_solve_a_cycle_like_the_source_tree(workspace, ros_conte
     config = load_sim_config(overrides=GRID)
     model = CylinderPressureModel(config.engine, config.pressure_model)
     assert [s.crank_angle_deg for s in states] == [5.0 * (k % 144) for k in range(145)]
-    sim = Simulation(config)
+    sim = Simulation.from_config(config)   # the installed node runs the default elastic model
     for s in states:
         assert s.cylinder_pressure_pa == pytest.approx(model.pressure_pa(s.crank_angle_deg),
                                                        rel=1e-12)

@@ -176,7 +176,8 @@ def test_film_images_equal_the_film_field_arrays_in_si_units(two_cylinders):
 def test_the_mcap_log_records_the_namespaced_names(two_cylinders):
     recorded = mcap_read.read_topics(two_cylinders['mcap'])
     names = [topics.absolute(t, '/cyl1')
-             for t in topics.INPUTS + topics.OUTPUTS + (topics.STATUS, topics.DIAGNOSTICS)]
+             for t in topics.INPUTS + topics.OUTPUTS
+             + (topics.CRANK_PRESSURE_BLOCK, topics.STATUS, topics.DIAGNOSTICS)]
     assert sorted(recorded) == sorted(names)   # /diagnostics stays absolute
     states = list(mcap_read.read_messages(two_cylinders['mcap'],
                                           [topics.absolute(topics.STATE, '/cyl1')]))
