@@ -7,6 +7,7 @@ additional_constraints); keys not marked runtime_changeable are read-only.
 """
 
 import math
+import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
@@ -182,6 +183,27 @@ def ros_init_error(err):
     """One line of an rclpy.init failure (rcl's text without its source locations)."""
     text = str(err).split(', at /')[0]
     return f'cannot start ROS: {text}'
+
+
+def init_ros(args, argv, node_name, program):
+    """
+    Check the command line and run rclpy.init; return 0, or 2 after one line on stderr.
+
+    The start of every node's main(): a refused command line or an rcl failure is
+    one line naming the program, never a traceback.
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+    try:
+        check_command_line(argv, node_name)
+        rclpy.init(args=args)
+    except ConfigError as err:
+        print(f'{program}: {err}', file=sys.stderr, flush=True)
+        return 2
+    except rclpy_implementation.RCLError as err:
+        print(f'{program}: {ros_init_error(err)}', file=sys.stderr, flush=True)
+        return 2
+    return 0
 
 
 # Declared by rclpy itself on every node, so never a typo.

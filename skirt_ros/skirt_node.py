@@ -23,7 +23,6 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -46,8 +45,8 @@ from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
 from skirt_ros.io.config_file import default_config_dir
 from skirt_ros.io.config_file import load_oils
-from skirt_ros.node_params import check_command_line, command_line_overrides, declare
-from skirt_ros.node_params import ros_init_error, SOLVER_NODE_PARAMETERS
+from skirt_ros.node_params import command_line_overrides, declare, init_ros
+from skirt_ros.node_params import SOLVER_NODE_PARAMETERS
 from skirt_ros.node_params import unknown_parameter_warnings
 from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
 from skirt_ros.solver_worker import SolverWorker
@@ -486,14 +485,7 @@ class SkirtSolverNode(Node):
 def main(args=None):
     """Run the skirt_solver node until SIGINT; exit code 2 on a configuration error."""
     argv = sys.argv if args is None else args
-    try:
-        check_command_line(argv, 'skirt_solver')
-        rclpy.init(args=args)
-    except ConfigError as err:
-        print(f'skirt_node: {err}', file=sys.stderr, flush=True)
-        return 2
-    except _rclpy.RCLError as err:
-        print(f'skirt_node: {ros_init_error(err)}', file=sys.stderr, flush=True)
+    if init_ros(args, argv, 'skirt_solver', 'skirt_node'):
         return 2
     node = None
     rc = 0

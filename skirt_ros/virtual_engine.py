@@ -29,7 +29,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
@@ -42,8 +41,7 @@ from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.core.pressure_model import trace_unit_warnings
 from skirt_ros.io.cdr import crank_angle_writer, fluid_pressure_writer
 from skirt_ros.io.messages import time_from_ns
-from skirt_ros.node_params import check_command_line, command_line_overrides, declare
-from skirt_ros.node_params import ros_init_error, table_for
+from skirt_ros.node_params import command_line_overrides, declare, init_ros, table_for
 from skirt_ros.node_params import unknown_parameter_warnings
 
 
@@ -264,14 +262,7 @@ class VirtualEngine(Node):
 def main(args=None):
     """Run the virtual engine until stopped or until its cycles are published."""
     argv = sys.argv if args is None else args
-    try:
-        check_command_line(argv, 'virtual_engine')
-        rclpy.init(args=args)
-    except ConfigError as err:
-        print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
-        return 2
-    except _rclpy.RCLError as err:
-        print(f'virtual_engine: {ros_init_error(err)}', file=sys.stderr, flush=True)
+    if init_ros(args, argv, 'virtual_engine', 'virtual_engine'):
         return 2
     node = None
     rc = 0
