@@ -116,6 +116,7 @@ $(BUILD):
 # 4. skirt_ros itself, editable, so the source tree is what runs
 #    (after skirt_msgs, but a message rebuild alone does not reinstall it).
 $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard config/*.yaml) \
+		$(wildcard config/*.xml) \
 		| $(STAMP_MSGS)
 	@echo "make: installing skirt_ros (editable) into $(VENV)"
 	@$(PIP) install -q --no-deps --no-build-isolation -e . || { echo "make: editable install" \
@@ -126,7 +127,7 @@ $(STAMP_PKG): setup.py setup.cfg package.xml resource/skirt_ros $(wildcard confi
 	@ln -sf $(ABS)/resource/skirt_ros $(VENV)/share/ament_index/resource_index/packages/skirt_ros
 	@ln -sf $(ABS)/package.xml $(VENV)/share/skirt_ros/package.xml
 	@find $(VENV)/share/skirt_ros/config -type l -delete
-	@for f in config/*.yaml; do ln -sf $(ABS)/$$f $(VENV)/share/skirt_ros/config/; done
+	@for f in config/*.yaml config/*.xml; do ln -sf $(ABS)/$$f $(VENV)/share/skirt_ros/config/; done
 	@touch $@
 
 # 5. The numba kernels, compiled once into their on-disk cache (about 2 min from

@@ -48,7 +48,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        (os.path.join('share', package_name, 'config'), sorted(glob('config/*.yaml'))),
+        (os.path.join('share', package_name, 'config'),
+         sorted(glob('config/*.yaml') + glob('config/*.xml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

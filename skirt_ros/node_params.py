@@ -202,12 +202,15 @@ def init_ros(args, argv, node_name, program):
     Check the command line and run rclpy.init; return 0, or 2 after one line on stderr.
 
     The start of every node's main(): a refused command line or an rcl failure is
-    one line naming the program, never a traceback.
+    one line naming the program, never a traceback. Fast DDS gets the packaged
+    transport profile first (dds_profile).
     """
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation
+    from skirt_ros.dds_profile import use_packaged_profile
     try:
         check_command_line(argv, node_name)
+        use_packaged_profile()
         rclpy.init(args=args)
     except ConfigError as err:
         print(f'{program}: {err}', file=sys.stderr, flush=True)

@@ -29,6 +29,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
+from skirt_ros import dds_profile
 from skirt_ros import node_diagnostics
 from skirt_ros import node_sinks
 from skirt_ros import node_status
@@ -111,6 +112,7 @@ class SkirtSolverNode(Node):
         self.worker.start()
         # After every start-up check: a refused start prints its one line and nothing else.
         self.get_logger().info(f'package configuration: {default_config_dir()}')
+        self.get_logger().info(f'Fast DDS profile: {dds_profile.profile_in_use()}')
         self.get_logger().info(
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '

@@ -1,7 +1,8 @@
 """
 Startup, the log and the node's identity, across real processes.
 
-The startup handshake (no input lost at real time), cycle summaries for late joiners,
+The startup handshake (no input lost at real time), inputs through a stalled receive
+thread (the Fast DDS profile), cycle summaries for late joiners,
 a partial first cycle, log rotation on restart, /diagnostics and /skirt/status in the
 MCAP, two nodes of one name, a step that did not converge, and a stalled subscriber.
 """
@@ -72,11 +73,17 @@ class Listener(SpunNode):
         assert self.wait(lambda: self.status and node_status.status_values(
             self.status[-1])['state'] == node_status.READY, timeout_s, proc)
 
-    def solver_diag(self):
+    def solver_diag(self, name='skirt_solver: solver'):
         for status in (self.diags[-1].status if self.diags else ()):
-            if status.name == 'skirt_solver: solver':
+            if status.name == name:
                 return status
         return None
+
+    def inputs_received(self):
+        """(crank angle, cylinder pressure) samples received, from the last /diagnostics."""
+        status = self.solver_diag('skirt_solver: inputs')
+        values = {kv.key: kv.value for kv in status.values} if status else {}
+        return values.get('crank_angle_received'), values.get('cylinder_pressure_received')
 
 
 @pytest.fixture
@@ -153,6 +160,53 @@ def test_log_records_diagnostics_and_status_decodable(listener, tmp_path):
                for s in status]
     assert '1' in matched and matched[-1] in ('0', '1')
     assert node_status.status_values(status[-1])['state'] in ('ready', 'stopping')
+
+
+# -- the input transport: a receive thread held off the CPU -------------------------------
+
+def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
+        listener, tmp_path):
+    """
+    SIGSTOP the node for 0.5 s while 1 deg samples arrive at 1000 rpm: all 14401 arrive.
+
+    That is 6000 samples queued in the node's shared-memory port, beyond Fast DDS's
+    default of 512 (dropped there, best effort) and within the packaged profile's 16384
+    (config/fastdds_profiles.xml); the input history is deep enough for them too.
+    """
+    import signal
+    mcap_path = tmp_path / 'stall.mcap'
+    node = start('skirt_ros.skirt_node', tmp_path / 'node.log', *GRID,
+                 'elastic.enabled:=false', 'input_queue_size:=20000',
+                 f'mcap_path:={mcap_path}')
+    engine = None
+    try:
+        listener.wait_ready(node)
+        engine = subprocess.Popen(
+            ros_cmd('skirt_ros.virtual_engine', 'cycles:=20', 'rate_factor:=1.0',
+                    'wait_for_subscribers:=1', 'wait_for_node:=true'),
+            env=os.environ.copy(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            text=True)
+        for line in engine.stderr:     # rclpy logs to stderr
+            if 'publishing at' in line:
+                break
+        os.kill(node.pid, signal.SIGSTOP)
+        time.sleep(0.5)
+        os.kill(node.pid, signal.SIGCONT)
+        # The 20 cycles last 2.4 s: the stall was inside the publishing.
+        assert engine.poll() is None
+        threading.Thread(target=engine.stderr.read, daemon=True).start()
+        assert engine.wait(60) == 0
+        assert listener.wait(lambda: listener.inputs_received() == ('14401', '14401'), 60,
+                             node), listener.inputs_received()
+    finally:
+        if engine is not None and engine.poll() is None:
+            stop(engine)
+        os.kill(node.pid, signal.SIGCONT)
+        assert stop(node) == 0
+    assert 'fastdds_profiles.xml' in (tmp_path / 'node.log').read_text()
+    counts = topic_counts(mcap_path)
+    assert counts['/engine/crank_angle'] == 14401
+    assert counts['/engine/cylinder_pressure'] == 14401
 
 
 # -- cycle summaries: late joiners and partial cycles ------------------------------------
