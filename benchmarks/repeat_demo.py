@@ -37,6 +37,8 @@ def one_run(demo_args, out_dir):
         'traceback': 'Traceback' in text,
         'last_error': next((line for line in reversed(text.splitlines())
                             if line.startswith('skirt demo:')), ''),
+        # What a failed run printed last (a traceback, the node's last words).
+        'output_tail': '' if proc.returncode == 0 else text[-3000:],
     }
 
 
