@@ -54,8 +54,7 @@ SOLVER_NODE_PARAMETERS = (
     Parameter('solver_process', True, bool,
               description='step the solver in its own process, so that the input '
                           'callbacks and the solver do not share one Python interpreter '
-                          'lock (false: in a thread of the node process); it runs at '
-                          'niceness +5, so inputs keep the CPU first'),
+                          'lock (false: in a thread of the node process)'),
     Parameter('mcap_path', '', str,
               description='MCAP log of inputs and outputs (empty = no log)'),
     Parameter('mcap_log_inputs', True, bool,

@@ -18,9 +18,6 @@ import time
 
 from skirt_ros.stepping import follows_a_gap
 
-# The solver process's niceness above the node's (lower priority; unprivileged).
-SOLVER_NICENESS = 5
-
 # result: StepResult or None (error); summary: CycleSummary of a cycle the step closed;
 # gap_resumed: the solver restarted afresh before this step; error: '' or one line.
 StepOutcome = namedtuple('StepOutcome', 'result summary gap_resumed solver_time_s error')
@@ -103,10 +100,10 @@ def _serve(config, conn):
     """Child process: build the Simulation, say ready, then answer requests until 'stop'."""
     # The node handles SIGINT and stops this process through the pipe, after its last step.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # A solver slower than real time keeps a core busy; the node's input thread, DDS and
-    # the engine must still get theirs first, or best-effort samples are lost. A slower
-    # solver only skips cycles (StepQueue).
-    os.nice(SOLVER_NICENESS)
+    # At the node's own priority: at niceness +5 (session 6) it got 46-50 % of a core
+    # beside the node and the engine and solved 55-72 % of the steps at 1000 rpm (30 s
+    # trials), against 99 % at 0. Inputs outlast a busy core through the Fast DDS
+    # profile's deep port (dds_profile), not through the solver's priority.
     try:
         from skirt_ros.core.compile_kernels import load_kernels
         from skirt_ros.core.simulation import Simulation

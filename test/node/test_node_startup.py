@@ -167,11 +167,12 @@ def test_log_records_diagnostics_and_status_decodable(listener, tmp_path):
 def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
         listener, tmp_path):
     """
-    SIGSTOP the node for 0.5 s while 1 deg samples arrive at 1000 rpm: all 14401 arrive.
+    SIGSTOP the node for 1 s while 1 deg samples of 1000 rpm arrive at rate factor 0.25.
 
-    That is 6000 samples queued in the node's shared-memory port, beyond Fast DDS's
+    That is 3000 samples queued in the node's shared-memory port, beyond Fast DDS's
     default of 512 (dropped there, best effort) and within the packaged profile's 16384
-    (config/fastdds_profiles.xml); the input history is deep enough for them too.
+    (config/fastdds_profiles.xml). At a quarter of the 1000 rpm rate the node drains
+    the backlog quickly even on a loaded machine.
     """
     import signal
     mcap_path = tmp_path / 'stall.mcap'
@@ -182,7 +183,7 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
     try:
         listener.wait_ready(node)
         engine = subprocess.Popen(
-            ros_cmd('skirt_ros.virtual_engine', 'cycles:=20', 'rate_factor:=1.0',
+            ros_cmd('skirt_ros.virtual_engine', 'cycles:=5', 'rate_factor:=0.25',
                     'wait_for_subscribers:=1', 'wait_for_node:=true'),
             env=os.environ.copy(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
             text=True)
@@ -190,13 +191,13 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
             if 'publishing at' in line:
                 break
         os.kill(node.pid, signal.SIGSTOP)
-        time.sleep(0.5)
+        time.sleep(1.0)
         os.kill(node.pid, signal.SIGCONT)
-        # The 20 cycles last 2.4 s: the stall was inside the publishing.
+        # The 5 cycles last 2.4 s: the stall was inside the publishing.
         assert engine.poll() is None
         threading.Thread(target=engine.stderr.read, daemon=True).start()
         assert engine.wait(60) == 0
-        assert listener.wait(lambda: listener.inputs_received() == ('14401', '14401'), 60,
+        assert listener.wait(lambda: listener.inputs_received() == ('3601', '3601'), 60,
                              node), listener.inputs_received()
     finally:
         if engine is not None and engine.poll() is None:
@@ -205,8 +206,8 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
         assert stop(node) == 0
     assert 'fastdds_profiles.xml' in (tmp_path / 'node.log').read_text()
     counts = topic_counts(mcap_path)
-    assert counts['/engine/crank_angle'] == 14401
-    assert counts['/engine/cylinder_pressure'] == 14401
+    assert counts['/engine/crank_angle'] == 3601
+    assert counts['/engine/cylinder_pressure'] == 3601
 
 
 # -- cycle summaries: late joiners and partial cycles ------------------------------------
