@@ -12,7 +12,6 @@ made by the same function (solve_request), so the node behaves the same either w
 
 from collections import deque, namedtuple
 import multiprocessing
-import os
 import signal
 import time
 
