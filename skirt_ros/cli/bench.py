@@ -33,20 +33,20 @@ def add_arguments(parser):
 
 
 def _timed_cycles(sim, config, pressure, cycles, on_step=None):
-    """Return the wall time and step count of whole cycles at the configured speed."""
+    """Return the wall time, CPU time and step count of whole cycles at the configured speed."""
     speed = config.engine.speed_rpm
     n = config.solver.steps_per_cycle
     # The inputs are ready before the clock starts, as samples from the bench are.
     inputs = [(k * config.solver.step_deg, float(pressure.pressure_pa(k * config.solver.step_deg)))
               for k in range(n)]
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     for _ in range(cycles):
         for phi, p_cyl in inputs:
             step = sim.step(phi, p_cyl, speed)
             if on_step is not None:
                 on_step(step)
         sim.close_cycle()
-    return time.perf_counter() - t0, cycles * n
+    return time.perf_counter() - t0, time.process_time() - cpu0, cycles * n
 
 
 def _per_step(work, steps, walls):
@@ -75,11 +75,12 @@ def run(args):
             from skirt_ros.core.sinks import SinkList
             sink = RerunSink.temporary_file()
             on_step = SinkList([sink], film_every_n_steps=args.film_every_n_steps).on_step
-        walls = []
+        walls, cpus = [], []
         work_before = sim.solver_work()
         for _ in range(args.cycles):
-            wall_s, steps = _timed_cycles(sim, config, pressure, 1, on_step)
+            wall_s, cpu_s, steps = _timed_cycles(sim, config, pressure, 1, on_step)
             walls.append(wall_s)
+            cpus.append(cpu_s)
         work = type(work_before)(*(b - a for a, b in zip(work_before, sim.solver_work())))
         if sink is not None:
             sink.close()
@@ -101,6 +102,10 @@ def run(args):
         'ms_per_step': 1e3 * wall_s / steps,
         'ms_per_step_min': 1e3 * min(walls) / steps,
         'ms_per_step_max': 1e3 * max(walls) / steps,
+        # The process's CPU time (time.process_time) per step, median cycle: a busy machine
+        # disturbs it less than the wall time (which includes waiting for a core).
+        'cpu_ms_per_step': 1e3 * statistics.median(cpus) / steps,
+        'cpu_ms_per_step_min': 1e3 * min(cpus) / steps,
         'real_time_factor': steps * step_engine_s / wall_s,
         # Work per step, which does not drift with the machine's speed as the times do.
         'substeps_per_step': per_step['substeps'],

@@ -26,12 +26,12 @@ from skirt_ros.core import substep_kernel
 from skirt_ros.core.contact import make_contact_model
 from skirt_ros.core.elastic.operators import LowRankCompliance, RigidCompliance
 from skirt_ros.core.geometry import skirt_profile_m, SkirtGrid
-from skirt_ros.core.kinematics import omega_rad_s, SliderCrank
+from skirt_ros.core.kinematics import KinematicState, omega_rad_s, SliderCrank
 from skirt_ros.core.results import CycleSummary, StepResult
 from skirt_ros.core.reynolds import DIRICHLET, NEUMANN, ReynoldsGrid
 from skirt_ros.core.rheology import FilmOil, FilmRheology, newtonian_rheology
 from skirt_ros.core.rheology import oil_temperature_c
-from skirt_ros.core.stepper_state import copy_state, forget_history, new_state
+from skirt_ros.core.stepper_state import copy_buffers, forget_history, new_state
 
 
 # Largest relative film change of one Newton step (trust region), and the smaller one of
@@ -49,8 +49,9 @@ RECOVERY = ((1, TRUST_RATIO, False), (2, TRUST_RATIO, False), (4, TRUST_RATIO, F
 SolverWork = namedtuple('SolverWork', ['factorizations', 'land_solves', 'substeps'])
 
 # What one advance (a piece of a step) ends with: the last sub-step's fields, its friction
-# (F_f, F_f tan, M_f, film part, contact part), kinematics and oil, and the figures of
-# step_kernels.field_summary plus the Couette friction (the guards' and results' scalars).
+# (F_f, F_f tan, M_f, film part, contact part), kinematics (a KinematicState of floats) and
+# oil, and the figures of step_kernels.field_summary plus the Couette friction (the guards'
+# and results' scalars).
 Outcome = namedtuple('Outcome', [
     'film_m', 'pressure_pa', 'fill', 'contact_pressure_pa', 'friction', 'kin', 'mu_pa_s',
     'oil_temperature_c', 'summary'])
@@ -120,6 +121,10 @@ class Simulation:
         self._rigid_e_limits = guards.eccentricity_limits_m(
             pis.radial_clearance_m, self.profile_m, np.zeros(g.shape), self._settings.min_film_m)
         self._state = self._saved = None
+        # The kernel's scalar outputs of one advance (its fields get a new array each time:
+        # the StepResult keeps them).
+        self._figures = np.empty(substep_kernel.N_FIGURES)
+        self._model = None      # substep_kernel.kernel_model of the engine and modes in use
         self.reset()
 
     @classmethod
@@ -318,6 +323,7 @@ class Simulation:
         for attempt, (factor, trust, restart) in enumerate(RECOVERY):
             settings = self._settings if trust == TRUST_RATIO else self._settings._replace(
                 trust_ratio=trust, max_iterations=2 * self._settings.max_iterations)
+            settings = tuple(settings)
             try:
                 outcome, its, converged, e_finite = self._advance(
                     prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub * factor, settings,
@@ -331,7 +337,7 @@ class Simulation:
                 reason = f'not converged ({n_sub * factor} sub-steps)'
             if not reason:
                 return outcome, iterations, ''
-        copy_state(self._saved, self._state)
+        copy_buffers(self._saved.buffers, self._state.buffers)
         return outcome, iterations, reason
 
     def _unphysical(self, outcome, e_finite):
@@ -397,35 +403,37 @@ class Simulation:
     def _advance(self, prev_deg, d_phi, p_prev, p_cyl, speed_rpm, n_sub, settings, redo,
                  restart):
         """
-        Advance d_phi from prev_deg in n_sub sub-steps with the Newton's settings.
+        Advance d_phi from prev_deg in n_sub sub-steps with the Newton's settings (a tuple).
 
         redo: start again from the state before the piece (a retry); restart:
         without the BDF2 history. Returns (Outcome, iterations, converged, e finite).
         """
         omega = omega_rad_s(speed_rpm)
         dt = math.radians(d_phi) / omega / n_sub
-        fractions = [k / n_sub for k in range(1, n_sub + 1)]
-        phi_deg = [(prev_deg + d_phi * f) % 720.0 for f in fractions]
-        phi_rad = np.array([math.radians(phi) for phi in phi_deg])
-        # Sub-steps see the cylinder pressure interpolated between the two samples.
-        p_sub = np.array([p_prev + (p_cyl - p_prev) * f for f in fractions])
-        if self._engine is None:
-            self._engine = self._engine_model()
         modes = self._modes()
-        if modes is None:
-            modes = self._no_modes
-        fields = np.empty((4,) + self.grid.shape)
-        iterations, converged, e_finite, fric, summary = substep_kernel.advance(
-            self._state, self._saved, redo, restart, phi_rad, p_sub, omega, self._engine, dt,
-            self.mass, self._h_rigid_m, self.dh_de, modes[0], modes[1], self._skirt, settings,
-            self._time_error_tolerance_m, self.solver_counts, fields)
-        kin, mu, temp_c = self._kinematics_and_oil(phi_deg[-1], speed_rpm)
-        if modes[1].size:
+        if self._engine is None or self._model is None or (
+                modes is not None and self._model[5] is not modes[0]):
+            self._engine = self._engine_model()
+            if modes is None:
+                modes = self._no_modes
+            self._model = substep_kernel.kernel_model(
+                self._engine, self.mass, self._h_rigid_m, self.dh_de, modes[0], modes[1],
+                self._skirt, self._time_error_tolerance_m)
+        fields, figures = np.empty((4,) + self.grid.shape), self._figures
+        substep_kernel.advance(
+            self._state.buffers, self._saved.buffers, redo, restart, prev_deg, d_phi, p_prev,
+            p_cyl, n_sub, omega, dt, self._model, settings, self.solver_counts, fields, figures)
+        out = figures.tolist()
+        if modes is not None and modes[1].size:
             self._state.elastic_m[:] = np.tensordot(self._state.amplitudes_m, modes[0], axes=1)
+        k, f, m = substep_kernel.KINEMATICS, substep_kernel.FRICTION, substep_kernel.SUMMARY
         outcome = Outcome(fields[substep_kernel.FILM], fields[substep_kernel.PRESSURE],
                           fields[substep_kernel.FILL], fields[substep_kernel.CONTACT_PRESSURE],
-                          fric, kin, mu, temp_c, summary)
-        return outcome, iterations, converged, e_finite
+                          tuple(out[f:f + 5]),
+                          KinematicState(*out[k:k + 7]), out[substep_kernel.VISCOSITY],
+                          out[substep_kernel.OIL_TEMPERATURE], tuple(out[m:m + 7]))
+        return (outcome, int(out[substep_kernel.ITERATIONS]),
+                out[substep_kernel.CONVERGED] == 1.0, out[substep_kernel.E_FINITE] == 1.0)
 
     def _engine_model(self):
         """Return the substep_kernel.EngineModel of the engine, the oil and C_f in use."""
@@ -486,7 +494,7 @@ class Simulation:
         """Return a copy of a StepperState with other mode amplitudes."""
         out = new_state(self.grid.shape, len(self.lands), amplitudes_m.size)
         for name, value in state._asdict().items():
-            if name not in ('amplitudes_m', 'amplitudes_before_m'):
+            if name not in ('amplitudes_m', 'amplitudes_before_m', 'buffers'):
                 getattr(out, name)[...] = value
         out.amplitudes_m[:] = amplitudes_m
         out.amplitudes_before_m[:] = amplitudes_m

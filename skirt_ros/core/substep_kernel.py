@@ -19,18 +19,31 @@ import numpy as np
 from skirt_ros.core.dynamics import external_load, gas_force_of_n
 from skirt_ros.core.kinematics import crank_state
 from skirt_ros.core.land_kernel import land_work
-from skirt_ros.core.newton_kernel import blank_state, Case, modal_weights, solve_substep
-from skirt_ros.core.newton_kernel import SUBSTEPS, viscosity_pa_s
-from skirt_ros.core.rheology import CST_TO_M2_S, liner_temperature_at_c, vogel_cst
+from skirt_ros.core.newton_kernel import blank_state, Case, modal_weights, Settings, Skirt
+from skirt_ros.core.newton_kernel import solve_substep, SUBSTEPS, viscosity_pa_s
+from skirt_ros.core.rheology import CST_TO_M2_S, FilmRheology, liner_temperature_at_c
+from skirt_ros.core.rheology import vogel_cst
 from skirt_ros.core.step_kernels import field_summary, shear_sums
-from skirt_ros.core.stepper_state import copy_state, forget_history
+from skirt_ros.core.stepper_state import copy_buffers, forget_history, state_views_kernel
 
 # Loads and oil of each sub-step (arrays, one entry per sub-step).
 Loads = namedtuple('Loads', [
-    'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'ext_force_n', 'ext_moment_nm'])
+    'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'ext_force_n', 'ext_moment_nm',
+    'oil_temperature_c'])
 
 # Rows of advance's fields_out: the last sub-step's fields.
 FILM, PRESSURE, FILL, CONTACT_PRESSURE = 0, 1, 2, 3
+
+# Entries of advance's figures_out: the scalars of the last sub-step that the guards and
+# the StepResult need. ITERATIONS ... E_FINITE: Newton iterations of all sub-steps,
+# converged (1.0 or 0.0), e finite; FRICTION: 5 entries (F_f, F_f tan, M_f, film part,
+# contact part); SUMMARY: 7 (contact load, normal load, cavitated area, min film, max p,
+# max p_c, Couette friction), over the nodes given; KINEMATICS: 7, the
+# kinematics.KinematicState at the last sub-step's crank angle; then its oil.
+ITERATIONS, CONVERGED, E_FINITE = 0, 1, 2
+FRICTION, SUMMARY, KINEMATICS = 3, 8, 15
+VISCOSITY, OIL_TEMPERATURE = 22, 23
+N_FIGURES = 24
 
 # The engine, oil and contact as the sub-steps' loads need them (Simulation._engine_model):
 # the slider-crank (kinematics.SliderCrank.kernel_args), the liner temperatures, the oil
@@ -42,6 +55,19 @@ EngineModel = namedtuple('EngineModel', [
     'vogel_theta1_c', 'vogel_theta2_c', 'crankcase_pressure_pa', 'piston_area_m2',
     'piston_mass_kg', 'pin_mass_kg', 'cg_offset_m', 'boundary_friction_coefficient',
     'film_rheology'])
+
+
+def kernel_model(engine, mass, h_rigid_m, dh_de, modes, compliance, skirt,
+                 time_error_tolerance_m):
+    """
+    Return what advance takes as its model: the fixed inputs of a Simulation, plain tuples.
+
+    engine: an EngineModel; skirt: a newton_kernel.Skirt. Plain tuples, since numba
+    types a namedtuple argument in Python on every call (about 0.3 us per field) and
+    a plain tuple in C; advance rebuilds the namedtuples.
+    """
+    return (tuple(engine[:-1]), tuple(engine.film_rheology), mass, h_rigid_m, dh_de, modes,
+            compliance, tuple(skirt), float(time_error_tolerance_m))
 
 
 @njit(cache=True, nogil=True)
@@ -64,7 +90,7 @@ def substep_loads(phi_rad, p_cyl_pa, omega_rad_s, engine):
     """
     n_sub = phi_rad.shape[0]
     loads = Loads(np.empty(n_sub), np.empty(n_sub), np.empty(n_sub), np.empty(n_sub),
-                  np.empty(n_sub), np.empty(n_sub))
+                  np.empty(n_sub), np.empty(n_sub), np.empty(n_sub))
     for k in range(n_sub):
         x_m, u_piston, accel, conrod, _, _ = crank_state(
             phi_rad[k], omega_rad_s, engine.crank_radius_m, engine.conrod_length_m,
@@ -73,6 +99,7 @@ def substep_loads(phi_rad, p_cyl_pa, omega_rad_s, engine):
                                         engine.liner_temperature_bdc_c)
         if temp_c + engine.vogel_theta2_c <= 0.0:
             raise ValueError('oil temperature must be > -theta2 for the Vogel equation')
+        loads.oil_temperature_c[k] = temp_c
         loads.mu_pa_s[k] = engine.oil_density_kg_m3 * CST_TO_M2_S * vogel_cst(
             temp_c, engine.vogel_a0_cst, engine.vogel_theta1_c, engine.vogel_theta2_c)
         tan_conrod = math.tan(conrod)
@@ -121,9 +148,54 @@ def _accurate(state, dt_s, e_m, tolerance_m):
 
 
 @njit(cache=True, nogil=True)
-def advance(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engine, dt_s, mass,
-            h_rigid_m, dh_de, modes, compliance, skirt, settings, time_error_tolerance_m,
-            counters, fields_out):
+def advance(buffers, saved_buffers, redo, restart, prev_deg, d_phi_deg, p_prev_pa, p_cyl_pa,
+            n_sub, omega_rad_s, dt_s, model, settings_values, counters, fields_out, figures_out):
+    """
+    Advance d_phi_deg from prev_deg in n_sub sub-steps of dt_s, in place; see _advance.
+
+    buffers, saved_buffers: the (floats, flags, counts) of the StepperState and of
+    its copy from before the step (stepper_state.state_views); model: kernel_model's
+    tuple; settings_values: a newton_kernel.Settings as a plain tuple. The cylinder
+    pressure goes linearly from p_prev_pa to p_cyl_pa over the sub-steps.
+    figures_out (N_FIGURES,) receives the scalars, fields_out (4, *grid) the fields.
+    """
+    (engine_values, rheology_values, mass, h_rigid_m, dh_de, modes, compliance, skirt_values,
+     time_error_tolerance_m) = model
+    engine = EngineModel(*engine_values, FilmRheology(*rheology_values))
+    skirt = Skirt(*skirt_values)
+    settings = Settings(*settings_values)
+    n_s, n_all = h_rigid_m.shape
+    n_lands = skirt.land_free.shape[0]
+    state = state_views_kernel(buffers[0], buffers[1], buffers[2], n_s, n_all, n_lands,
+                               modes.shape[0])
+    saved = state_views_kernel(saved_buffers[0], saved_buffers[1], saved_buffers[2], n_s,
+                               n_all, n_lands, modes.shape[0])
+    # Crank angle and cylinder pressure at the end of each sub-step (Simulation's arithmetic).
+    phi_rad = np.empty(n_sub)
+    p_sub = np.empty(n_sub)
+    for k in range(n_sub):
+        fraction = (k + 1) / n_sub
+        phi_rad[k] = math.radians((prev_deg + d_phi_deg * fraction) % 720.0)
+        p_sub[k] = p_prev_pa + (p_cyl_pa - p_prev_pa) * fraction
+    iterations, converged, e_finite = _substeps(
+        state, saved, redo, restart, phi_rad, p_sub, omega_rad_s, engine, dt_s, mass,
+        h_rigid_m, dh_de, modes, compliance, skirt, settings, time_error_tolerance_m,
+        counters, fields_out, figures_out)
+    figures_out[ITERATIONS] = iterations
+    figures_out[CONVERGED] = 1.0 if converged else 0.0
+    figures_out[E_FINITE] = 1.0 if e_finite else 0.0
+    last = n_sub - 1
+    kin = crank_state(phi_rad[last], omega_rad_s, engine.crank_radius_m,
+                      engine.conrod_length_m, engine.pin_offset_m, engine.x_top_m)
+    figures_out[KINEMATICS] = phi_rad[last]
+    for i in range(6):
+        figures_out[KINEMATICS + 1 + i] = kin[i]
+
+
+@njit(cache=True, nogil=True)
+def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engine, dt_s, mass,
+              h_rigid_m, dh_de, modes, compliance, skirt, settings, time_error_tolerance_m,
+              counters, fields_out, figures_out):
     """
     Run len(phi_rad) sub-steps of dt_s from the StepperState state, in place.
 
@@ -135,17 +207,16 @@ def advance(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engine,
     h_rigid_m: clearance plus barrel profile; dh_de (2, ...): film per unit e_t,
     e_b; modes, compliance: the elastic modes (none for a rigid skirt).
     fields_out (4, *grid) receives the last sub-step's film, pressure, fill and
-    contact pressure. Returns (iterations, converged, e finite, friction
-    (F_f, F_f tan, M_f, film part, contact part), (contact load, normal load,
-    cavitated area, min film, max p, max p_c, Couette friction) of the last
-    sub-step, over the nodes given); a sub-step whose lands could not be
-    solved, or whose Milne error is above time_error_tolerance_m, is not converged.
+    contact pressure, figures_out its friction, summary and oil (FRICTION,
+    SUMMARY, VISCOSITY, OIL_TEMPERATURE). Returns (iterations, converged, e finite);
+    a sub-step whose lands could not be solved, or whose Milne error is above
+    time_error_tolerance_m, is not converged.
     """
     loads = substep_loads(phi_rad, p_cyl_pa, omega_rad_s, engine)
     if redo:
-        copy_state(saved, state)
+        copy_buffers(saved.buffers, state.buffers)
     else:
-        copy_state(state, saved)
+        copy_buffers(state.buffers, saved.buffers)
     if restart:
         forget_history(state)
     n_sub = loads.mu_pa_s.shape[0]
@@ -251,8 +322,12 @@ def advance(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engine,
     couette, _, _ = shear_sums(np.zeros(sub.h.shape), sub.theta, sub.h, sub.p_c,
                                viscosity_pa_s(sub.h, case), loads.u_liner_m_s[last], 0.0,
                                skirt.wf_force, skirt.wf_moment, skirt.axial_spacing_m)
-    contact, normal, cavitated, h_min, p_max, pc_max = field_summary(
-        sub.h, sub.p, sub.p_c, sub.theta, skirt.node_area_m2)
-    f = sub.friction
-    return (iterations, converged, e_finite, (f[0], f[1], f[2], f[3], f[4]),
-            (contact, normal, cavitated, h_min, p_max, pc_max, couette))
+    summary = field_summary(sub.h, sub.p, sub.p_c, sub.theta, skirt.node_area_m2)
+    for i in range(5):
+        figures_out[FRICTION + i] = sub.friction[i]
+    for i in range(6):
+        figures_out[SUMMARY + i] = summary[i]
+    figures_out[SUMMARY + 6] = couette
+    figures_out[VISCOSITY] = loads.mu_pa_s[last]
+    figures_out[OIL_TEMPERATURE] = loads.oil_temperature_c[last]
+    return iterations, converged, e_finite

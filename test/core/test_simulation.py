@@ -9,6 +9,7 @@ from skirt_ros.core import dynamics
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.kinematics import omega_rad_s
 from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.rheology import oil_temperature_c
 from skirt_ros.core.runner import run_cycles
 from skirt_ros.core.simulation import Simulation
 
@@ -66,6 +67,30 @@ def test_two_identical_runs_give_identical_steps():
     for ra, rb in zip(a, b):
         assert ra.friction_force_n == rb.friction_force_n
         np.testing.assert_array_equal(ra.hydrodynamic_pressure_pa, rb.hydrodynamic_pressure_pa)
+
+
+def test_kernel_kinematics_and_oil_equal_the_python_path():
+    """
+    A step's kinematics, side force and oil (from the kernel) equal the Python path's.
+
+    Bit for bit: the slider-crank, oil temperature, Vogel viscosity and external
+    loads at its crank angle, in and outside the firing window's sub-steps.
+    """
+    cfg = small_config(**{'solver.firing_window_deg': [350.0, 450.0]})
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    sim = Simulation(cfg)
+    for r in run_steps(sim, 72, pressure, speed_rpm=3700.0):
+        kin = sim.crank.state(math.radians(r.crank_angle_deg), omega_rad_s(r.speed_rpm))
+        temp_c = oil_temperature_c(float(kin.x_m), cfg.engine.stroke_m,
+                                   cfg.thermal.liner_temperature_tdc_c,
+                                   cfg.thermal.liner_temperature_bdc_c)
+        ext = dynamics.external_force_moment(
+            kin, dynamics.gas_force_n(r.cylinder_pressure_pa, cfg.engine), cfg.engine,
+            cfg.piston, r.friction_force_n)
+        assert (r.piston_speed_m_s, r.oil_temperature_c, r.viscosity_pa_s, r.side_force_n) == (
+            float(kin.piston_speed_m_s), temp_c, float(sim.oil.viscosity_pa_s(temp_c)),
+            ext.side_force_n), r.crank_angle_deg
+        assert r.power_loss_w == -r.friction_force_n * r.piston_speed_m_s
 
 
 def test_cycle_summary_integrates_the_steps():

@@ -123,3 +123,4 @@ def test_bench_json_counts_the_work_and_relates_the_times(tmp_path):
     assert data['real_time_factor'] == pytest.approx(
         step_engine_s * 1e3 / data['ms_per_step'], rel=1e-12)
     assert data['ms_per_step_min'] <= data['ms_per_step'] <= data['ms_per_step_max']
+    assert 0.0 < data['cpu_ms_per_step_min'] <= data['cpu_ms_per_step']
