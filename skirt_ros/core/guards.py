@@ -76,7 +76,7 @@ def failure_reason(figures, *, min_film, e_limits, skirt_length_m, land_area_m2)
     >= 0 by the active set's complementarity (benchmarks/sweep_designs.py checks
     it independently).
     """
-    if not all(math.isfinite(v) for v in figures):
+    if not all(map(math.isfinite, figures)):
         return 'non-finite state'
     if figures.moft_m < min_film:
         return (f'film {figures.moft_m * 1e6:.3g} um below the bound {min_film * 1e6:.3g} um '

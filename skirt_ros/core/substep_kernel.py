@@ -118,6 +118,26 @@ def substep_loads(phi_rad, p_cyl_pa, omega_rad_s, engine):
 
 
 @njit(cache=True, nogil=True)
+def _difference(a, x, b, y):
+    """a x - b y of two grids in one loop (numpy's arithmetic, without its temporaries)."""
+    out = np.empty(x.shape)
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            out[i, j] = a * x[i, j] - b * y[i, j]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _extrapolated(last, before, ratio):
+    """last + ratio (last - before) of two grids in one loop, as numpy would."""
+    out = np.empty(last.shape)
+    for i in range(last.shape[0]):
+        for j in range(last.shape[1]):
+            out[i, j] = last[i, j] + ratio * (last[i, j] - before[i, j])
+    return out
+
+
+@njit(cache=True, nogil=True)
 def _accurate(state, dt_s, e_m, tolerance_m):
     """
     Record e after a sub-step of dt_s; tell whether Milne's BDF2 error estimate is in tolerance.
@@ -237,7 +257,7 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
             c1, c2 = 1.0 + step_ratio, step_ratio * step_ratio / (1.0 + step_ratio)
             e_hist = (c1 * e - c2 * state.e_before_m) / bdf_coefficient
             rate_hist = c1 * rate - c2 * state.e_rate_before_m_s
-            r_hist = c1 * content - c2 * state.content_before_m
+            r_hist = _difference(c1, content, c2, state.content_before_m)
         else:               # backward Euler on the very first step
             bdf_coefficient, e_hist, rate_hist, r_hist = 1.0, e.copy(), rate.copy(), \
                 content.copy()
@@ -253,7 +273,11 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         mass_term[:2, :2] = mass * (bdf_coefficient / dt_s)
         inertia = np.zeros(n_x)
         inertia[:2] = mass @ rate_hist / dt_s
-        h_base = h_rigid_m + dh_de[0] * e_hist[0] + dh_de[1] * e_hist[1]
+        h_base = np.empty(h_rigid_m.shape)
+        for i in range(n_s):
+            for j in range(h_rigid_m.shape[1]):
+                h_base[i, j] = h_rigid_m[i, j] + dh_de[0, i, j] * e_hist[0] + \
+                    dh_de[1, i, j] * e_hist[1]
         # The viscosity sees the pressure of the last accepted sub-step (lagged; none at first).
         lagged_p = state.field_pressure_pa[1] if state.n_fields[0] > 0 else no_pressure
         case = Case(h_base, dh_dx, r_hist, mass_term, inertia, loads.ext_force_n[k],
@@ -284,8 +308,8 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
             p_before, p_last = state.field_pressure_pa[0], state.field_pressure_pa[1]
             fill_before, fill_last = state.field_fill[0], state.field_fill[1]
             extrapolation_ratio = dt_s / state.field_dt_s[1]
-            p_guess = p_last + extrapolation_ratio * (p_last - p_before)
-            fill_guess = fill_last + extrapolation_ratio * (fill_last - fill_before)
+            p_guess = _extrapolated(p_last, p_before, extrapolation_ratio)
+            fill_guess = _extrapolated(fill_last, fill_before, extrapolation_ratio)
         else:
             p_guess, fill_guess = h_base, h_base
         _, x, sub, it, ok = solve_substep(starts, n_starts - 1, case, skirt, settings,
