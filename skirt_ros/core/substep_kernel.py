@@ -4,10 +4,12 @@ The sub-steps of one crank step, compiled: BDF2 history, films per unit rate, Ne
 Each sub-step integrates the eccentricities and the oil content by
 variable-step BDF2 (backward Euler on the very first one), so the film is
 affine in the unknowns, h = h_base + sum_j x_j dh_dx_j, and newton_kernel
-settles them. `Simulation._advance` computes the kinematics, oil and loads of
-all sub-steps at once and hands them over with the stepper's one state
-(core/stepper_state.py), which this kernel updates in place: it returns only
-scalars, since boxing arrays and tuples for Python cost more than the Newton.
+settles them. `Simulation._advance` hands over the step's crank angles and
+pressures, the stepper's one state (core/stepper_state.py: three flat buffers)
+and the fixed model as plain tuples (kernel_model); this kernel computes the
+sub-steps' kinematics, oil and loads, updates the state in place and writes
+only the last sub-step's fields and scalars, since boxing arrays and tuples for
+Python cost more than the Newton.
 """
 
 from collections import namedtuple
@@ -119,7 +121,7 @@ def substep_loads(phi_rad, p_cyl_pa, omega_rad_s, engine):
 
 @njit(cache=True, nogil=True)
 def _difference(a, x, b, y):
-    """a x - b y of two grids in one loop (numpy's arithmetic, without its temporaries)."""
+    """Return a x - b y of two grids in one loop: numpy's arithmetic without its temporaries."""
     out = np.empty(x.shape)
     for i in range(x.shape[0]):
         for j in range(x.shape[1]):
@@ -129,7 +131,7 @@ def _difference(a, x, b, y):
 
 @njit(cache=True, nogil=True)
 def _extrapolated(last, before, ratio):
-    """last + ratio (last - before) of two grids in one loop, as numpy would."""
+    """Return last + ratio (last - before) of two grids in one loop, as numpy computes it."""
     out = np.empty(last.shape)
     for i in range(last.shape[0]):
         for j in range(last.shape[1]):
