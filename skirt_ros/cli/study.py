@@ -22,7 +22,7 @@ from skirt_ros.io.config_file import load_oils, parse_override
 from skirt_ros.study import plots, reports, stribeck, tables
 from skirt_ros.study.cache import ResultCache
 from skirt_ros.study.cases import make_case, pressure_spec
-from skirt_ros.study.execute import default_jobs, run_cases, SchedulerError, StudyError
+from skirt_ros.study.execute import default_jobs, run_cases, SchedulerError, StudyError, StudyPool
 from skirt_ros.study.film_viscosity import with_film_viscosity
 from skirt_ros.study.labels import case_title
 from skirt_ros.study.progress import CaseProgress
@@ -191,8 +191,8 @@ def plan_cases(args):
     return plain
 
 
-def write_oils(out, cases, results, args):
-    """Write and print the oils table, the crank-angle plots and the snapshots."""
+def write_oils(out, cases, results, args, figures):
+    """Write and print the oils table; queue the crank-angle plots and snapshots on figures."""
     snapshots = parse_numbers(args.snapshot_deg, '--snapshot-deg', 0.0, 720.0, high_open=True)
     labels = [c.label for c in cases]
     rows = [tables.summary_row(r, oil=c.label) for c, r in zip(cases, results)]
@@ -206,20 +206,20 @@ def write_oils(out, cases, results, args):
     curves = list(zip(labels, series))
     title = case_title(cases[0].flat, labels)
     for stem, names in plots.CRANK_ANGLE_FIGURES.items():
-        files += plots.save(plots.crank_angle_figure(names, curves, title='last cycle: ' + title),
-                            out / f'{stem}.png')
+        files += figures.add(plots.crank_angle_figure, (names, curves, 'last cycle: ' + title),
+                             out / f'{stem}.png')
     for target in snapshots:
         entries = []
         for label, result in zip(labels, results):
             fields = dict(result.fields, crank_angle_deg=result.series['crank_angle_deg'])
             entries.append((label, fields, plots.nearest_step(fields['crank_angle_deg'],
                                                               target)))
-        files += plots.save(plots.snapshot_figure(target, entries, title),
-                            out / f'snapshot_{target:g}deg.png')
+        files += figures.add(plots.snapshot_figure, (target, entries, title),
+                             out / f'snapshot_{target:g}deg.png')
     return files
 
 
-def write_stribeck(out, cases, results, args):
+def write_stribeck(out, cases, results, args, figures):
     """Write and print the Stribeck points, the regime bands and the plot."""
     rows, curves, all_s, all_regimes = [], [], [], []
     for case, result in zip(cases, results):
@@ -250,11 +250,11 @@ def write_stribeck(out, cases, results, args):
     print(tables.format_table(('regime', 'stribeck_from', 'stribeck_to'), band_rows))
     print(f'steps outside the band of their regime: {edges["misclassified_steps"]}')
     title = case_title(cases[0].flat, [c.label for c in cases])
-    files += plots.save(plots.stribeck_figure(curves, edges, title), out / 'stribeck.png')
+    files += figures.add(plots.stribeck_figure, (curves, edges, title), out / 'stribeck.png')
     return files
 
 
-def write_cf(out, cases, results, args):
+def write_cf(out, cases, results, args, figures):
     """Write and print the FMEP table against C_f and its plot."""
     rows = [tables.summary_row(r, oil=c.tags['oil'], boundary_friction_coefficient=c.tags['cf'])
             for c, r in zip(cases, results)]
@@ -265,22 +265,22 @@ def write_cf(out, cases, results, args):
     curves = [(oil, [r['boundary_friction_coefficient'] for r in rows if r['oil'] == oil],
                [r['fmep_pa'] for r in rows if r['oil'] == oil]) for oil in oils]
     title = case_title(cases[0].flat, oils, with_cf=False)
-    files += plots.save(plots.cf_figure(curves, title), out / 'cf.png')
+    files += figures.add(plots.cf_figure, (curves, title), out / 'cf.png')
     return files
 
 
-def write_sensitivity(out, cases, results, args):
+def write_sensitivity(out, cases, results, args, figures):
     """Write and print the sensitivity table and its tornado plot."""
     return reports.write_sensitivity(out, cases, results)
 
 
-def write_paper(out, cases, results, args):
+def write_paper(out, cases, results, args, figures):
     """Write Table 3 side by side, the claims, and our version of each paper figure."""
     plain = [i for i, c in enumerate(cases) if 'cf' not in c.tags]
     base_cases = [cases[i] for i in plain]
     base_results = [results[i] for i in plain]
-    files = write_oils(out, base_cases, base_results, args)
-    files += write_stribeck(out, base_cases, base_results, args)
+    files = write_oils(out, base_cases, base_results, args, figures)
+    files += write_stribeck(out, base_cases, base_results, args, figures)
     files += reports.write_paper(out, cases, results, CF_KEY)
     return files
 
@@ -304,19 +304,30 @@ def run(args):
     cache = None if args.no_cache else ResultCache(args.cache_dir or Path(args.out) / 'cache')
     progress = CaseProgress(len(cases), args.study, enabled=not args.quiet)
     t0 = time.perf_counter()
+    jobs = args.jobs or default_jobs()
+    # One pool for the cases and then the figures (started only if either needs it).
+    pool = StudyPool(jobs) if jobs > 1 and not args.scheduler else None
     try:
-        results = run_cases(cases, jobs=args.jobs or default_jobs(),
-                            scheduler=args.scheduler, cache=cache, progress=progress)
-    except StudyError as err:
-        print(f'{name}: {err}', file=sys.stderr)
-        return 1
-    except SchedulerError as err:
-        print(f'{name}: {err}', file=sys.stderr)
-        return 2
-    files = WRITERS[args.study](out, cases, results, args)
+        try:
+            results = run_cases(cases, jobs=jobs, scheduler=args.scheduler, cache=cache,
+                                progress=progress, pool=pool)
+        except StudyError as err:
+            print(f'{name}: {err}', file=sys.stderr)
+            return 1
+        except SchedulerError as err:
+            print(f'{name}: {err}', file=sys.stderr)
+            return 2
+        t_cases = time.perf_counter() - t0
+        figures = plots.FigureJobs()
+        files = WRITERS[args.study](out, cases, results, args, figures)
+        figures.run(pool)
+    finally:
+        if pool is not None:
+            pool.close()
     cached = sum(r.from_cache for r in results)
-    print(f'cases: {len(results) - cached} computed, {cached} from the cache, '
-          f'{time.perf_counter() - t0:.1f} s')
+    t_all = time.perf_counter() - t0
+    print(f'cases: {len(results) - cached} computed, {cached} from the cache, {t_all:.1f} s '
+          f'(cases {t_cases:.1f} s, tables and figures {t_all - t_cases:.1f} s)')
     for path in files:
         print(f'wrote {path}')
     return 0

@@ -3,7 +3,8 @@ Run the cases of a study: in this process, on a local process pool, or on Dask.
 
 run_case is the unit of work (a plain function of a Case, so any executor can ship
 it); run_cases looks every case up in the cache first, runs the others on the
-chosen backend, stores each result as it arrives and reports progress.
+chosen backend, stores each result as it arrives and reports progress. A StudyPool
+started for the cases also draws the study's figures (plots.FigureJobs).
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -130,9 +131,12 @@ def default_jobs():
 
 
 def _run_serial(cases):
+    from threadpoolctl import threadpool_limits
     for index, case in enumerate(cases):
         try:
-            yield index, run_case(case), None
+            with threadpool_limits(limits=1):   # as in a pool worker (_one_blas_thread)
+                result = run_case(case)
+            yield index, result, None
         except Exception as err:  # noqa: B902 - reported per case, the others go on
             yield index, None, err
 
@@ -160,20 +164,51 @@ def _one_blas_thread():
     threadpool_limits(limits=1)
 
 
-def _run_pool(cases, jobs, progress):
-    # forkserver: workers fork from a clean, single-threaded server that has already
-    # imported the solver, so they start fast and never inherit the caller's threads.
-    context = multiprocessing.get_context('forkserver')
-    context.set_forkserver_preload(['skirt_ros.study.execute'])
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context,
-                               initializer=_one_blas_thread)
+class StudyPool:
+    """
+    A local process pool of jobs workers for a study's cases and then its figures.
+
+    Started on first use; one pool for both, so the figures do not pay a second
+    start-up (docs/STUDY.md, "How long it takes here").
+    """
+
+    def __init__(self, jobs):
+        """Keep jobs workers in mind; no process starts yet."""
+        self.jobs = jobs
+        self._executor = None
+
+    def submit(self, fn, *args):
+        """Run fn(*args) on a worker (starting the pool if needed); return its future."""
+        if self._executor is None:
+            # forkserver: workers fork from a clean, single-threaded server that has
+            # already imported the solver, so they start fast and never inherit the
+            # caller's threads.
+            context = multiprocessing.get_context('forkserver')
+            context.set_forkserver_preload(['skirt_ros.study.execute'])
+            self._executor = ProcessPoolExecutor(max_workers=self.jobs, mp_context=context,
+                                                 initializer=_one_blas_thread)
+        return self._executor.submit(fn, *args)
+
+    def stop(self):
+        """Drop the queued work and end the running work (Ctrl-C, or a failure)."""
+        if self._executor is not None:
+            _stop(self._executor)
+            self._executor = None
+
+    def close(self):
+        """Wait for the workers to finish and end them."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+            self._executor = None
+
+
+def _run_pool(cases, pool, progress):
     try:
         futures = {pool.submit(run_case, case): i for i, case in enumerate(cases)}
         yield from _poll(futures, progress)
     except BaseException:
-        _stop(pool)
+        pool.stop()
         raise
-    pool.shutdown(wait=True)
 
 
 def _stop(pool):
@@ -207,14 +242,15 @@ def _run_dask(cases, address, progress):
         client.close()
 
 
-def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
+def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=None):
     """
     Return the CaseResult of every case, in order, computing only the cache misses.
 
-    jobs = 1 runs in this process, jobs > 1 on a local process pool, and a scheduler
-    address on that Dask cluster. A result is cached as soon as it arrives, so an
-    interrupted study resumes. Raises StudyError after the others finished if any
-    case failed.
+    jobs = 1 runs in this process, jobs > 1 on a local process pool (pool, a
+    StudyPool the caller keeps for its figures, or one of this call's own), and a
+    scheduler address on that Dask cluster. A result is cached as soon as it
+    arrives, so an interrupted study resumes. Raises StudyError after the others
+    finished if any case failed.
     """
     progress = progress or CaseProgress(len(cases), 'study', enabled=False)
     results = [None] * len(cases)
@@ -227,14 +263,30 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
         else:
             todo.append(index)
     missing = [cases[i] for i in todo]
+    own_pool = None
     if not missing:
         backend = iter(())
     elif scheduler:
         backend = _run_dask(missing, scheduler, progress)
     elif jobs > 1 and len(missing) > 1:
-        backend = _run_pool(missing, min(jobs, len(missing)), progress)
+        if pool is None:
+            pool = own_pool = StudyPool(min(jobs, len(missing)))
+        backend = _run_pool(missing, pool, progress)
     else:
         backend = _run_serial(missing)
+    try:
+        failures = _collect(backend, missing, todo, results, cache, progress)
+    finally:
+        if own_pool is not None:
+            own_pool.close()
+    progress.close()
+    if failures:
+        raise StudyError(f'{len(failures)} of {len(cases)} cases failed: ' + '; '.join(failures))
+    return results
+
+
+def _collect(backend, missing, todo, results, cache, progress):
+    """Store each result the backend yields in results (and the cache); return the failures."""
     failures = []
     for k, result, error in backend:
         case = missing[k]
@@ -255,7 +307,4 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None):
             cache.store(case, result)
         results[todo[k]] = result
         progress.done(case.label)
-    progress.close()
-    if failures:
-        raise StudyError(f'{len(failures)} of {len(cases)} cases failed: ' + '; '.join(failures))
-    return results
+    return failures

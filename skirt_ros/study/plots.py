@@ -99,6 +99,41 @@ def save(fig, path):
     return [path, vector]
 
 
+def render(builder, args, path):
+    """Draw builder(*args) and save it (save); return both paths. A unit of FigureJobs."""
+    return save(builder(*args), path)
+
+
+class FigureJobs:
+    """
+    A study's figures, drawn and saved together: on a StudyPool's workers when given one.
+
+    Each figure is independent, and together they cost more than the cases of the
+    oils study (docs/STUDY.md, "How long it takes here"): they run in parallel.
+    """
+
+    def __init__(self):
+        """Start with no figures."""
+        self._jobs = []
+
+    def add(self, builder, args, path):
+        """Queue builder(*args) for path; return the two paths it will write."""
+        path = Path(path)
+        self._jobs.append((builder, tuple(args), path))
+        return [path, path.with_suffix(VECTOR_SUFFIX)]
+
+    def run(self, pool=None):
+        """Draw and save every queued figure: on pool (execute.StudyPool) if given."""
+        jobs, self._jobs = self._jobs, []
+        if pool is None or len(jobs) < 2:
+            for job in jobs:
+                render(*job)
+            return
+        futures = [pool.submit(render, *job) for job in jobs]
+        for future in futures:
+            future.result()
+
+
 def outside_legend(fig):
     """Put one legend of the first axes' lines right of the axes, outside the data."""
     handles, labels = fig.axes[0].get_legend_handles_labels()
