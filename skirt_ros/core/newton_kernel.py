@@ -117,6 +117,47 @@ def _contact(h, skirt):
 
 
 @njit(cache=True, nogil=True)
+def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
+    """
+    d(force, moment, modal forces)/d x_j of the pressure loads: film part dp_j, contact g_j.
+
+    Sums only over the nodes where a derivative can be non-zero: the active nodes
+    (dp) and those in contact (dpc_dh); cavitated and imposed nodes add exact
+    zeros. One matrix product of the loads' weights and the films' derivatives.
+    """
+    n_films = dp.shape[0]
+    n_lands, n_s, n_c = solved.shape
+    n_all = n_lands * n_c
+    n_modes = case.modes.shape[0]
+    live = np.empty(n_s * n_all, dtype=np.int64)
+    n_live = 0
+    for i in range(n_s):
+        for jj in range(n_all):
+            k, j = jj // n_c, jj % n_c
+            if (skirt.land_free[k, i, j] and not solved[k, i, j]) or dpc_dh[i, jj] != 0.0:
+                live[n_live] = i * n_all + jj
+                n_live += 1
+    if n_live == 0:
+        return np.zeros((2 + n_modes, n_films))
+    weights = np.empty((2 + n_modes, n_live))
+    films = np.empty((n_live, n_films))
+    n_nodes = n_s * n_all
+    w_force, w_moment = skirt.w_force.reshape(n_nodes), skirt.w_moment.reshape(n_nodes)
+    dp_flat = dp.reshape(n_films, n_nodes)
+    g_flat = g.reshape(g.shape[0], n_nodes)
+    dpc = dpc_dh.reshape(n_nodes)
+    for q in range(n_live):
+        node = live[q]
+        weights[0, q] = w_force[node]
+        weights[1, q] = w_moment[node]
+        for m in range(n_modes):
+            weights[2 + m, q] = case.modal_weights[m, node]
+        for f in range(n_films):
+            films[q, f] = dp_flat[f, node] + dpc[node] * g_flat[f, node]
+    return weights @ films
+
+
+@njit(cache=True, nogil=True)
 def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     dh_dx = case.dh_dx
@@ -136,12 +177,13 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     force, moment, modal = _loads(p, p_c, case, skirt)
     res_lagged = _residual(x, force, moment, modal, fric_lagged, case)
     jac = case.mass_term.copy()
-    jac[:2] -= load_derivatives(dp, dpc_dh, dh_dx, skirt.w_force, skirt.w_moment)
     n_modes = case.modes.shape[0]
-    if n_modes:
-        n_x = x.shape[0]
-        d_total = (dp + dpc_dh * dh_dx).reshape(n_x, -1)
-        jac[2:, :] = -(case.modal_weights @ d_total.T)
+    if n_modes == 0:
+        jac[:2] -= load_derivatives(dp, dpc_dh, dh_dx, skirt.w_force, skirt.w_moment)
+    else:   # the elastic skirt: every row in one product over the nodes that carry load
+        loads = _load_jacobian(dp, dpc_dh, dh_dx, solved, case, skirt)
+        jac[:2] -= loads[:2]
+        jac[2:] = -loads[2:]
         for k in range(n_modes):
             jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
     # The trial's own friction enters the next iteration's residual: it must be finite too.
@@ -164,6 +206,7 @@ def _newton_step(jac, rhs):
     a = jac.copy()
     b = rhs.copy()
     singular = False
+    # Element loops, not row slices: no temporary array per row (the same arithmetic).
     for k in range(n):
         piv = k + np.argmax(np.abs(a[k:, k]))
         if a[piv, k] == 0.0:
@@ -175,11 +218,15 @@ def _newton_step(jac, rhs):
             b[k], b[piv] = b[piv], b[k]
         for i in range(k + 1, n):
             f = a[i, k] / a[k, k]
-            a[i, k:] -= f * a[k, k:]
+            for j in range(k, n):
+                a[i, j] -= f * a[k, j]
             b[i] -= f * b[k]
     if not singular:
         for i in range(n - 1, -1, -1):
-            b[i] = (b[i] - np.sum(a[i, i + 1:] * b[i + 1:])) / a[i, i]
+            s = 0.0
+            for j in range(i + 1, n):
+                s += a[i, j] * b[j]
+            b[i] = (b[i] - s) / a[i, i]
         if np.all(np.isfinite(b)):
             return b
     return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]

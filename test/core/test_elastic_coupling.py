@@ -1,15 +1,21 @@
 """The elastic skirt inside the step: rigid limit, lower peak pressure, modal balance."""
 
+from collections import namedtuple
+
 import numpy as np
 import pytest
 
+from skirt_ros.core import land_kernel, newton_kernel
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.elastic import build_fe_compliance, DenseCompliance
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.simulation import Simulation
+from skirt_ros.core.step_kernels import load_derivatives
 
 FLAT = {'grid.n_axial': 12, 'grid.n_circumferential': 8, 'solver.substeps': 1,
         'solver.firing_window_deg': []}
+# What newton_kernel._load_jacobian reads of a sub-step's Case.
+ModalCase = namedtuple('ModalCase', ['modes', 'modal_weights'])
 
 
 @pytest.fixture(scope='module')
@@ -73,3 +79,32 @@ def test_deformation_is_the_compliance_of_the_final_pressures(fe_compliance):
     err = np.max(np.abs(r.elastic_deformation_m - direct)) / np.max(np.abs(direct))
     assert r.converged
     assert err < 0.05
+
+
+def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_compliance):
+    """The step's Jacobian rows of force, moment and modal forces: the same as over all nodes."""
+    cfg = SimConfig.from_flat(FLAT)
+    sim = Simulation(cfg, compliance=fe_compliance)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    for phi in np.arange(300.0, 375.0, 5.0):   # into firing: film pressure and contact
+        r = sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+    modes, _ = sim._modes()
+    skirt = sim._skirt
+    h = sim._film(sim._state.e_m)
+    films = np.ascontiguousarray(np.concatenate([sim.dh_de * 1e-4, modes]))
+    cavitated = sim._state.cavitated.copy()
+    status, _, _, dp, (_, _, solved) = land_kernel.solve_lands(
+        h, films, sim._state.content_m, np.full(h.shape, r.viscosity_pa_s), 5.0, 1.2e3, 1.5,
+        skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, cavitated,
+        None, None, flow=skirt.flow_factors)
+    _, dpc_dh = newton_kernel._contact(h, skirt)
+    weights = newton_kernel.modal_weights(modes, skirt.node_area_m2)
+    got = newton_kernel._load_jacobian(dp, dpc_dh, films, solved, ModalCase(modes, weights),
+                                       skirt)
+    every_node = (dp + dpc_dh * films).reshape(films.shape[0], -1)
+    want = np.vstack([load_derivatives(dp, dpc_dh, films, skirt.w_force, skirt.w_moment),
+                      weights @ every_node.T])
+    assert status == land_kernel.OK
+    assert solved.any() and np.any(dpc_dh != 0.0)   # cavitated nodes skipped, contact kept
+    assert got.shape == (2 + modes.shape[0], films.shape[0])
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
