@@ -95,6 +95,9 @@ def save(fig, path):
     text = json.dumps(describe(fig))
     vector = path.with_suffix(VECTOR_SUFFIX)
     fig.savefig(path, dpi=DPI, metadata={METADATA_KEY: text})
+    # The PNG's draw has laid the figure out; the SVG keeps that layout instead of
+    # solving the constrained layout again (a third of the time of saving a figure).
+    fig.set_layout_engine('none')
     fig.savefig(vector, metadata={'Description': text, 'Date': None})
     return [path, vector]
 
