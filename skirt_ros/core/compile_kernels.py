@@ -29,11 +29,17 @@ def load_kernels():
     about 1 s from the cache, minutes without it.
     """
     from skirt_ros.core.rheology import roelands_factor
+    from skirt_ros.core.stepper_state import copy_state, state_views_kernel
     t0 = time.perf_counter()
     sim = Simulation(SimConfig.from_flat({'grid.n_axial': 6, 'grid.n_circumferential': 4}))
     sim.step(0.0, 1e5, 1000.0)
     sim.step(5.0, 1e5, 1000.0)
     roelands_factor(0.01, 1e6, 1e-8)   # called from Python only, not by the steps above
+    # Called from Python only after a failed step (Simulation), and by tests.
+    copy_state(sim._state, sim._saved)
+    state_views_kernel(*sim._state.buffers, *sim._state.content_m.shape,
+                       sim._state.cavitated.shape[0],
+                       sim._state.amplitudes_m.shape[0])
     return time.perf_counter() - t0
 
 

@@ -109,9 +109,8 @@ def new_state(shape, n_lands, n_modes):
     return state
 
 
-@njit(cache=True, nogil=True)
 def copy_state(source, target):
-    """Copy every array of one StepperState into another of the same shapes."""
+    """Copy every array of one StepperState into another of the same shapes (from Python)."""
     copy_buffers(source.buffers, target.buffers)
 
 

@@ -99,8 +99,10 @@ def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_c
         None, None, flow=skirt.flow_factors)
     _, dpc_dh = newton_kernel._contact(h, skirt)
     weights = newton_kernel.modal_weights(modes, skirt.node_area_m2)
-    got = newton_kernel._load_jacobian(dp, dpc_dh, films, solved, ModalCase(modes, weights),
-                                       skirt)
+    # Its Python source (py_func): a compiled call with this test's ModalCase would write a
+    # signature naming test.core into numba's cache index of the package.
+    got = newton_kernel._load_jacobian.py_func(dp, dpc_dh, films, solved,
+                                               ModalCase(modes, weights), skirt)
     every_node = (dp + dpc_dh * films).reshape(films.shape[0], -1)
     want = np.vstack([load_derivatives(dp, dpc_dh, films, skirt.w_force, skirt.w_moment),
                       weights @ every_node.T])
