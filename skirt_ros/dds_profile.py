@@ -23,9 +23,9 @@ def use_packaged_profile(environ=os.environ):
     'none' (another RMW, or no packaged file found), path the file or ''.
     """
     from skirt_ros.io.config_file import default_config_dir
-    for key in PROFILE_ENV:
-        if environ.get(key):
-            return environ[key], 'user'
+    named = _named_profile(environ)
+    if named:
+        return named, 'user'
     if environ.get('RMW_IMPLEMENTATION', FAST_DDS_RMWS[0]) not in FAST_DDS_RMWS:
         return '', 'none'
     path = default_config_dir() / PROFILE_FILE
@@ -38,7 +38,9 @@ def use_packaged_profile(environ=os.environ):
 
 def profile_in_use(environ=os.environ):
     """Name the profile file Fast DDS reads, for the node's start-up log."""
-    for key in PROFILE_ENV:
-        if environ.get(key):
-            return environ[key]
-    return "none (Fast DDS's built-in transports)"
+    return _named_profile(environ) or "none (Fast DDS's built-in transports)"
+
+
+def _named_profile(environ):
+    """Return the profile file the environment names ('' for none), first key first."""
+    return next((environ[key] for key in PROFILE_ENV if environ.get(key)), '')
