@@ -202,15 +202,19 @@ def init_ros(args, argv, node_name, program):
 
     The start of every node's main(): a refused command line or an rcl failure is
     one line naming the program, never a traceback. Fast DDS gets the packaged
-    transport profile first (dds_profile).
+    transport profile first (dds_profile); SIGINT and SIGTERM stop the main thread,
+    not rclpy's signal thread (stop_signals).
     """
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation
+    from rclpy.signals import SignalHandlerOptions
+    from skirt_ros import stop_signals
     from skirt_ros.dds_profile import use_packaged_profile
     try:
         check_command_line(argv, node_name)
         use_packaged_profile()
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        stop_signals.install()
     except ConfigError as err:
         print(f'{program}: {err}', file=sys.stderr, flush=True)
         return 2

@@ -14,7 +14,6 @@ publishes /diagnostics and skirt/status (the startup handshake, node_status.py).
 Names are relative (skirt_ros/topics.py): a namespace moves them all.
 """
 
-import signal
 import sys
 import time
 
@@ -33,6 +32,7 @@ from skirt_ros import dds_profile
 from skirt_ros import node_diagnostics
 from skirt_ros import node_sinks
 from skirt_ros import node_status
+from skirt_ros import stop_signals
 from skirt_ros import topics
 from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
@@ -170,14 +170,23 @@ class SkirtSolverNode(Node):
         return max(0, count - 1)
 
     def close(self):
-        """Stop the worker, then close the sinks and finish the MCAP file."""
+        """
+        Stop the worker, then close the sinks and finish the MCAP file.
+
+        Returns whether the worker thread ended: if not, it may still publish, and the
+        node must not be destroyed under it (rclpy does not guard that).
+        """
         if self.context.ok():
             self._publish_status(node_status.STOPPING)
-        self.worker.stop()
+        stopped = self.worker.stop()
+        if not stopped:
+            self.get_logger().error('the solver worker did not stop within 5 s; the log is '
+                                    'closed with what it had')
         self.worker.solver.close()
         self.sinks.close()
         if self.mcap is not None:
             self.mcap.close()
+        return stopped
 
     # -- inputs (executor thread) --------------------------------------------------------
 
@@ -417,9 +426,8 @@ def main(args=None):
     finally:
         # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
         # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
-            node.close()
+        stop_signals.ignore()
+        if node is not None and node.close():
             node.destroy_node()
         rclpy.try_shutdown()
     return rc

@@ -21,7 +21,6 @@ import array
 
 from dataclasses import replace
 import math
-import signal
 import sys
 import time
 
@@ -35,6 +34,7 @@ from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
 from skirt_ros import node_status
+from skirt_ros import stop_signals
 from skirt_ros import topics
 from skirt_ros.core.config import ConfigError, EngineConfig, Parameter, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
@@ -283,7 +283,7 @@ def main(args=None):
     finally:
         # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
         # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop_signals.ignore()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -206,13 +206,16 @@ def run(args):
     """Entry point of `skirt replay`."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+    from skirt_ros import stop_signals
 
     try:
         remaps = check_arguments(args)
     except (ValueError, mcap_read.McapReadError) as exc:
         print(f'skirt replay: {exc}', file=sys.stderr)
         return 2
-    rclpy.init()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop_signals.install()
     node = rclpy.create_node('skirt_replay')
     try:
         replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
@@ -230,5 +233,6 @@ def run(args):
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
+        stop_signals.ignore()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -10,6 +10,7 @@ MCAP, two nodes of one name, a step that did not converge, and a stalled subscri
 import hashlib
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import threading
@@ -47,6 +48,12 @@ def start(module, log_path, *params):
     log = open(log_path, 'w')
     return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
                             stderr=subprocess.STDOUT, text=True)
+
+
+def stop_cleanly(node, log_path):
+    """SIGINT the node; assert it exited with 0, showing its log if not."""
+    rc = stop(node)
+    assert rc == 0, f'skirt_node exited with {rc}:\n{Path(log_path).read_text()[-4000:]}'
 
 
 def run_engine(*params, timeout_s=120):
@@ -100,6 +107,39 @@ def topic_counts(path):
     return counts
 
 
+# -- stopping: SIGINT and SIGTERM, torn down in the main thread ------------------------
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_ends_the_node_in_order_with_its_last_status_in_a_finished_log(
+        listener, tmp_path, sig):
+    """
+    The node, stopped after a cycle, says STOPPING, finishes its log and exits with 0.
+
+    The STOPPING status is published (and logged) by the main thread's teardown while
+    the context still lives (stop_signals): with rclpy's signal thread shutting the
+    context down first, it was not, and the publish raced the shutdown.
+    """
+    mcap_path, log_path = tmp_path / 'run.mcap', tmp_path / 'node.log'
+    node = start('skirt_ros.skirt_node', log_path, *GRID, f'mcap_path:={mcap_path}')
+    try:
+        listener.wait_ready(node)
+        run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
+        assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
+            kv.key: kv.value for kv in d.values}.get('steps_solved') == '145', 60, node)
+        node.send_signal(sig)
+        rc = node.wait(30)
+    finally:
+        stop(node)
+    text = log_path.read_text()
+    assert rc == 0 and 'Traceback' not in text and 'Fatal Python' not in text, text
+    with mcap_read.LogReader(mcap_path) as log:
+        assert log.finished and not log.truncated
+        states = [node_status.status_values(m.decode())['state']
+                  for m in log.messages([node_status.STATUS_TOPIC])]
+        assert sum(1 for _ in log.messages(['/skirt/state'])) == 145
+    assert states[0] == node_status.READY and states[-1] == node_status.STOPPING, states
+
+
 # -- the handshake at real time; restarts rotate the log ----------------------------------
 
 def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(
@@ -117,7 +157,7 @@ def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(
             assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
                 kv.key: kv.value for kv in d.values}.get('steps_solved') == '145', 60, node)
         finally:
-            assert stop(node) == 0
+            stop_cleanly(node, tmp_path / f'node{run}.log')
         digests.append(hashlib.sha256(mcap_path.read_bytes()).hexdigest())
         text = (tmp_path / f'node{run}.log').read_text()
         if run:
