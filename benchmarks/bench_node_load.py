@@ -8,7 +8,8 @@ factor, a virtual_engine at 1 deg resolution and --rpm (1000 rpm at rate factor 
 /diagnostics counters give the samples received and the steps solved; a trial is
 loss-free when every sample published arrived, and complete when every 5 deg step
 of them was solved. --soak-s S runs one trial of S seconds at rate factor 1 and
-samples the node's memory (VmRSS) every 10 s. CPU shares of the node, its solver
+samples the node's memory (VmRSS) every 10 s; Ctrl-C ends it early with the
+figures so far ("interrupted": true). CPU shares of the node, its solver
 process and the engine come from /proc. Prints JSON with the command that produced it.
 Usage: python benchmarks/bench_node_load.py [--cycles 10] [--rate-factors 0.5 1 2 4]
        [--rpm 1000] [--block-samples 72] [--soak-s 600] [--set grid.n_axial=12 ...]
@@ -129,8 +130,11 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
                      f'resolution_deg:={RESOLUTION_DEG}', f'engine.speed_rpm:={args.rpm}',
                      'wait_for_subscribers:=1', f'block_samples:={args.block_samples}']
     with tempfile.TemporaryFile('w+') as log:
+        # Own sessions: a Ctrl-C at the terminal reaches this script only, which stops
+        # the engine and still reads the node's counters.
         engine = subprocess.Popen(ros_cmd('skirt_ros.virtual_engine', engine_params),
-                                  stdout=log, stderr=subprocess.STDOUT, text=True)
+                                  stdout=log, stderr=subprocess.STDOUT, text=True,
+                                  start_new_session=True)
         engine_stat = ProcStat(engine.pid)
         solver_stats = node_stat.children()
         node_cpu0, t0 = node_stat.cpu_s(), time.monotonic()
@@ -139,27 +143,33 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         rss = []
         next_rss = t0
         next_progress = t0 + 60.0
+        interrupted = False
         while engine.poll() is None:
-            engine_cpu = max(engine_cpu, engine_stat.cpu_s())
-            now = time.monotonic()
-            if now >= next_rss:
-                rss.append(round(node_stat.rss_mb(), 1))
-                next_rss += 10.0
-            if now >= next_progress:   # a line a minute: the figures of any shorter run
-                progress = {k: v - base[k] for k, v in counters(probe.latest).items()}
-                print(json.dumps({'elapsed_s': round(now - t0), **progress,
-                                  'node_rss_mb': rss[-1],
-                                  'load_average_1min': round(os.getloadavg()[0], 2)}),
-                      file=sys.stderr, flush=True)
-                next_progress += 60.0
-            time.sleep(0.2)
+            try:
+                engine_cpu = max(engine_cpu, engine_stat.cpu_s())
+                now = time.monotonic()
+                if now >= next_rss:
+                    rss.append(round(node_stat.rss_mb(), 1))
+                    next_rss += 10.0
+                if now >= next_progress:   # a line a minute: the figures of any shorter run
+                    progress = {k: v - base[k] for k, v in counters(probe.latest).items()}
+                    print(json.dumps({'elapsed_s': round(now - t0), **progress,
+                                      'node_rss_mb': rss[-1],
+                                      'load_average_1min': round(os.getloadavg()[0], 2)}),
+                          file=sys.stderr, flush=True)
+                    next_progress += 60.0
+                time.sleep(0.2)
+            except KeyboardInterrupt:   # Ctrl-C ends a soak early: the figures so far
+                interrupted = True
+                engine.send_signal(signal.SIGINT)
+                engine.wait(20)
         wall_s = time.monotonic() - t0
         node_cpu = node_stat.cpu_s() - node_cpu0
         solver_cpu = sum(c.cpu_s() for c in solver_stats) - solver_cpu0
         log.seek(0)
         text = log.read()
     match = re.search(r'published (\d+) samples in ([\d.]+) s', text)
-    if engine.returncode != 0 or match is None:
+    if engine.returncode not in (0, -signal.SIGINT) or match is None:
         raise RuntimeError(f'virtual_engine failed: {text[-500:]}')
     published, engine_wall_s = int(match.group(1)), float(match.group(2))
     values = probe.settled(60.0)
@@ -168,6 +178,7 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
     rss.append(round(node_stat.rss_mb(), 1))
     expected_steps = math.floor((published - 1) * RESOLUTION_DEG / STEP_DEG) + 1
     trial = {
+        'interrupted': interrupted,
         'rate_factor': factor, 'rpm': args.rpm, 'block_samples': args.block_samples,
         'target_rate_hz_per_topic': args.rpm * 6.0 / RESOLUTION_DEG * factor,
         'achieved_rate_hz_per_topic': published / engine_wall_s,
@@ -217,7 +228,8 @@ def main(argv=None):
     node_params = [s.replace('=', ':=', 1) for s in args.set] + [
         'input_queue_size:=20000', 'max_angle_jump_deg:=90.0']
     node = subprocess.Popen(ros_cmd('skirt_ros.skirt_node', node_params),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
     node_stat = ProcStat(node.pid)
     load_before = os.getloadavg()
     trials = []

@@ -15,6 +15,7 @@ import multiprocessing
 import signal
 import time
 
+from skirt_ros.core.results import pack_step_result, unpack_step_result
 from skirt_ros.stepping import follows_a_gap
 
 # result: StepResult or None (error); summary: CycleSummary of a cycle the step closed;
@@ -53,6 +54,18 @@ def solve_request(simulation, request):
 def apply_setting(simulation, name, value):
     """Apply a run-time setting between two steps: 'oil' or 'boundary_friction_coefficient'."""
     getattr(simulation, f'set_{name}')(value)
+
+
+def pack_outcomes(outcomes):
+    """Return a batch's StepOutcomes as the solver process sends them (pack_step_result)."""
+    return [o._replace(result=pack_step_result(o.result)) if o.result is not None else o
+            for o in outcomes]
+
+
+def unpack_outcomes(packed):
+    """Return the StepOutcomes that pack_outcomes packed, as the node uses them."""
+    return [o._replace(result=unpack_step_result(o.result)) if o.result is not None else o
+            for o in packed]
 
 
 def lost_outcomes(requests, why):
@@ -118,7 +131,7 @@ def _serve(config, conn):
         except (EOFError, OSError):     # the node is gone (even SIGKILLed): end too
             return
         if message[0] == 'steps':
-            conn.send([solve_request(simulation, r) for r in message[1]])
+            conn.send(pack_outcomes([solve_request(simulation, r) for r in message[1]]))
         elif message[0] == 'set':
             apply_setting(simulation, message[1], message[2])
         else:
@@ -185,7 +198,7 @@ class ProcessSolver:
         try:
             outcomes = self._conn.recv()
             self._batches.popleft()
-            return outcomes
+            return unpack_outcomes(outcomes)
         except (EOFError, OSError) as err:
             self._process.join(1.0)
             code = self._process.exitcode

@@ -279,7 +279,12 @@ def main(args=None):
         print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
         rc = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if node is not None and node._t0_wall is not None:
+            # The same line as at the end, so a soak stopped by hand still has its count.
+            wall_s = time.monotonic() - node._t0_wall
+            node.get_logger().info(f'published {node.published} samples in {wall_s:.3f} s '
+                                   f'({node.published / max(wall_s, 1e-9):.0f} per s per '
+                                   'topic); stopped')
     finally:
         # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
         # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.

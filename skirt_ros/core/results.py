@@ -7,6 +7,7 @@ skirt_msgs/FilmField and skirt_msgs/CycleSummary.
 """
 
 from dataclasses import dataclass, field, fields
+import math
 
 import numpy as np
 
@@ -91,3 +92,36 @@ class CycleSummary:
 
 
 CYCLE_SCALAR_NAMES = tuple(f.name for f in fields(CycleSummary))
+
+
+# -- a StepResult in one buffer, for the pipe from the solver process -----------------------
+
+_ARRAY_NAMES = FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad')
+_VALUE_NAMES = tuple(f.name for f in fields(StepResult) if f.name not in _ARRAY_NAMES)
+
+
+def pack_step_result(result):
+    """
+    Return result as (values, array shapes, one float64 buffer of its arrays): pickles fast.
+
+    At 1000 rpm the pipe carries 1200 steps a second; pickled as the dataclass with its
+    seven arrays a step cost 77 us to send and 58 us to receive, packed 61 and 44 us
+    (benchmarks/bench_outcome_pipe.py).
+    """
+    d = result.__dict__
+    arrays = [d[n] for n in _ARRAY_NAMES]
+    return (tuple(d[n] for n in _VALUE_NAMES), tuple(a.shape for a in arrays),
+            np.concatenate([a.ravel() for a in arrays]))
+
+
+def unpack_step_result(packed):
+    """Rebuild the StepResult of pack_step_result; its arrays are views of the one buffer."""
+    values, shapes, buf = packed
+    d = dict(zip(_VALUE_NAMES, values))
+    at = 0
+    for name, shape in zip(_ARRAY_NAMES, shapes):
+        size = math.prod(shape)
+        d[name], at = buf[at:at + size].reshape(shape), at + size
+    result = StepResult.__new__(StepResult)
+    result.__dict__.update(d)
+    return result

@@ -8,6 +8,8 @@ import pytest
 
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.results import FIELD_ARRAY_NAMES, pack_step_result, StepResult
+from skirt_ros.core.results import unpack_step_result
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.solver_process import InlineSolver, ProcessSolver
 from skirt_ros.stepping import StepRequest
@@ -38,6 +40,23 @@ def same_result(a, b):
         else:
             assert np.array_equal(x, y, equal_nan=True), name
     return True
+
+
+def test_a_packed_step_result_unpacks_to_the_same_result():
+    # A real step, every array of its own shape and values, and the empty default.
+    real = Simulation.from_config(CONFIG).step(0.0, 1e5, RPM)
+    rng = np.random.default_rng(7)
+    odd = StepResult(cycle=3, crank_angle_deg=12.5, failure_reason='why', converged=False,
+                     pressure_stale=True, axial_position_m=rng.random(4),
+                     theta_rad=rng.random(3),
+                     **{n: rng.random((k + 1, k + 2)) for k, n in enumerate(FIELD_ARRAY_NAMES)})
+    for result in (real, odd, StepResult()):
+        packed = pack_step_result(result)
+        assert packed[2].dtype == np.float64 and packed[2].ndim == 1    # one buffer
+        back = unpack_step_result(packed)
+        assert same_result(result, back) and back.solver_time_s == result.solver_time_s
+        assert [type(getattr(back, n)) for n in back.__dataclass_fields__] == [
+            type(getattr(result, n)) for n in result.__dataclass_fields__]
 
 
 @pytest.fixture(scope='module')
