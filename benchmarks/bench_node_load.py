@@ -186,8 +186,10 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         'published': published,
         'crank_angle_received': got['crank_angle_received'],
         'cylinder_pressure_received': got['cylinder_pressure_received'],
-        'loss_free': (got['crank_angle_received'], got['cylinder_pressure_received'])
-        == (published, published),
+        # Stopped by Ctrl-C, the engine's count can miss the sample it was publishing.
+        'loss_free': min(got['crank_angle_received'], got['cylinder_pressure_received'])
+        >= published and (interrupted or max(got['crank_angle_received'],
+                                            got['cylinder_pressure_received']) == published),
         'steps_expected': expected_steps, 'steps_solved': got['steps_solved'],
         'every_step_solved': got['steps_solved'] == expected_steps,
         'steps_dropped': got['steps_dropped'], 'cycles_skipped': got['cycles_skipped'],
