@@ -187,9 +187,9 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         'crank_angle_received': got['crank_angle_received'],
         'cylinder_pressure_received': got['cylinder_pressure_received'],
         # Stopped by Ctrl-C, the engine's count can miss the sample it was publishing.
-        'loss_free': min(got['crank_angle_received'], got['cylinder_pressure_received'])
-        >= published and (interrupted or max(got['crank_angle_received'],
-                                            got['cylinder_pressure_received']) == published),
+        'loss_free': all(n == published or (interrupted and n == published + 1)
+                         for n in (got['crank_angle_received'],
+                                   got['cylinder_pressure_received'])),
         'steps_expected': expected_steps, 'steps_solved': got['steps_solved'],
         'every_step_solved': got['steps_solved'] == expected_steps,
         'steps_dropped': got['steps_dropped'], 'cycles_skipped': got['cycles_skipped'],

@@ -205,16 +205,13 @@ def init_ros(args, argv, node_name, program):
     transport profile first (dds_profile); SIGINT and SIGTERM stop the main thread,
     not rclpy's signal thread (stop_signals).
     """
-    import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation
-    from rclpy.signals import SignalHandlerOptions
     from skirt_ros import stop_signals
     from skirt_ros.dds_profile import use_packaged_profile
     try:
         check_command_line(argv, node_name)
         use_packaged_profile()
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        stop_signals.install()
+        stop_signals.init_rclpy(args=args)
     except ConfigError as err:
         print(f'{program}: {err}', file=sys.stderr, flush=True)
         return 2

@@ -20,6 +20,14 @@ def _stop(signum, frame):
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
+def init_rclpy(**kwargs):
+    """rclpy.init(**kwargs) without rclpy's signal handlers, then install() ours."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO, **kwargs)
+    install()
+
+
 def install():
     """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread; a crash dumps stacks."""
     faulthandler.enable()

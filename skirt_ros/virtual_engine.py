@@ -234,6 +234,15 @@ class VirtualEngine(Node):
             self.done = True
             self.wall_s = time.monotonic() - self._t0_wall
 
+    def log_published(self, how):
+        """Log the samples published and their rate, ending with how ('exiting', 'stopped')."""
+        if self._t0_wall is None:
+            return      # never started publishing
+        wall_s = self.wall_s if self.done else time.monotonic() - self._t0_wall
+        self.get_logger().info(f'published {self.published} samples in {wall_s:.3f} s '
+                               f'({self.published / max(wall_s, 1e-9):.0f} per s per topic); '
+                               f'{how}')
+
     def _publish(self, k):
         offset_ns, angle, cycle, pressure = self.schedule.sample(k)
         stamp_ns = self._t0_ns + offset_ns
@@ -271,20 +280,14 @@ def main(args=None):
         while rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.1)
         if node.done:
-            rate = node.published / max(node.wall_s, 1e-9)
-            node.get_logger().info(f'published {node.published} samples in {node.wall_s:.3f} s '
-                                   f'({rate:.0f} per s per topic); exiting')
+            node.log_published('exiting')
             time.sleep(0.5)  # let best-effort samples in flight reach the subscribers
     except ConfigError as err:
         print(f'virtual_engine: {err}', file=sys.stderr, flush=True)
         rc = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None and node._t0_wall is not None:
-            # The same line as at the end, so a soak stopped by hand still has its count.
-            wall_s = time.monotonic() - node._t0_wall
-            node.get_logger().info(f'published {node.published} samples in {wall_s:.3f} s '
-                                   f'({node.published / max(wall_s, 1e-9):.0f} per s per '
-                                   'topic); stopped')
+        if node is not None:    # the same line: a soak stopped by hand still has its count
+            node.log_published('stopped')
     finally:
         # Stopping already: a second SIGINT (e.g. from a parent's stop) must not interrupt
         # the teardown with a KeyboardInterrupt traceback, nor the closing of the log.

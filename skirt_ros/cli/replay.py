@@ -206,7 +206,6 @@ def run(args):
     """Entry point of `skirt replay`."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
     from skirt_ros import stop_signals
 
     try:
@@ -214,8 +213,7 @@ def run(args):
     except (ValueError, mcap_read.McapReadError) as exc:
         print(f'skirt replay: {exc}', file=sys.stderr)
         return 2
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop_signals.install()
+    stop_signals.init_rclpy()
     node = rclpy.create_node('skirt_replay')
     try:
         replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
