@@ -3,7 +3,8 @@ The Fast DDS profile of skirt_ros's processes: a shared-memory port deep enough 
 
 Fast DDS drops a best-effort sample that finds the reader's shared-memory port full, and
 the default port holds 512 samples: 43 ms of the 1 deg inputs at 1000 rpm. The packaged
-config/fastdds_profiles.xml keeps the default transports with a port of 16384 samples.
+config/fastdds_profiles.xml keeps the default transports with a port of 16384 samples
+and a health check of 5 s (the default 1 s empties the port of a reader stalled longer).
 It is used unless the environment names a profile of its own or another RMW.
 """
 

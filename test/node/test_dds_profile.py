@@ -26,6 +26,10 @@ def test_profile_keeps_both_default_transports_with_a_deep_shared_memory_port():
     # A writer's segment holds the samples queued in its readers' ports: 256 bytes each
     # (a CrankAngle sample is 60).
     assert int(shm.findtext('p:segment_size', namespaces=NS)) >= port * 256
+    # A reader stalled past the health check loses its port's backlog: the check outlasts
+    # the port at 1000 rpm, and Fast DDS's default of 1 s.
+    check_s = int(shm.findtext('p:healthy_check_timeout_ms', namespaces=NS)) / 1000.0
+    assert check_s >= port / 12000.0 and check_s > 1.0
 
 
 def test_a_users_profile_or_another_rmw_is_left_alone():

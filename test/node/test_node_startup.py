@@ -207,12 +207,16 @@ def test_log_records_diagnostics_and_status_decodable(listener, tmp_path):
 def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
         listener, tmp_path):
     """
-    SIGSTOP the node for 1 s while 1 deg samples of 1000 rpm arrive at rate factor 0.25.
+    SIGSTOP the node for 2 s while 1 deg samples of 1000 rpm arrive at rate factor 0.25.
 
-    That is 3000 samples queued in the node's shared-memory port, beyond Fast DDS's
+    That is 6000 samples queued in the node's shared-memory port: beyond Fast DDS's
     default of 512 (dropped there, best effort) and within the packaged profile's 16384
-    (config/fastdds_profiles.xml). At a quarter of the 1000 rpm rate the node drains
-    the backlog quickly even on a loaded machine.
+    (config/fastdds_profiles.xml). And 2 s is beyond Fast DDS's default health check of
+    1 s, after which the writer marks a port whose reader does not move as broken and
+    the reader, once it runs again, replaces it by an empty one, so the whole backlog is
+    lost (CI stop 24: 1587 of 3601 samples a topic lost to a 1 s stall); within the
+    profile's 5 s. At a quarter of the 1000 rpm rate the node drains the backlog
+    quickly even on a loaded machine.
     """
     import signal
     mcap_path = tmp_path / 'stall.mcap'
@@ -223,7 +227,7 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
     try:
         listener.wait_ready(node)
         engine = subprocess.Popen(
-            ros_cmd('skirt_ros.virtual_engine', 'cycles:=5', 'rate_factor:=0.25',
+            ros_cmd('skirt_ros.virtual_engine', 'cycles:=10', 'rate_factor:=0.25',
                     'wait_for_subscribers:=1', 'wait_for_node:=true'),
             env=os.environ.copy(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
             text=True)
@@ -231,13 +235,13 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
             if 'publishing at' in line:
                 break
         os.kill(node.pid, signal.SIGSTOP)
-        time.sleep(1.0)
+        time.sleep(2.0)
         os.kill(node.pid, signal.SIGCONT)
-        # The 5 cycles last 2.4 s: the stall was inside the publishing.
+        # The 10 cycles last 4.8 s: the stall was inside the publishing.
         assert engine.poll() is None
         threading.Thread(target=engine.stderr.read, daemon=True).start()
         assert engine.wait(60) == 0
-        assert listener.wait(lambda: listener.inputs_received() == ('3601', '3601'), 60,
+        assert listener.wait(lambda: listener.inputs_received() == ('7201', '7201'), 60,
                              node), listener.inputs_received()
     finally:
         if engine is not None and engine.poll() is None:
@@ -246,8 +250,8 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
         assert stop(node) == 0
     assert 'fastdds_profiles.xml' in (tmp_path / 'node.log').read_text()
     counts = topic_counts(mcap_path)
-    assert counts['/engine/crank_angle'] == 3601
-    assert counts['/engine/cylinder_pressure'] == 3601
+    assert counts['/engine/crank_angle'] == 7201
+    assert counts['/engine/cylinder_pressure'] == 7201
 
 
 # -- cycle summaries: late joiners and partial cycles ------------------------------------
