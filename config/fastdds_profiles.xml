@@ -14,7 +14,7 @@
   The health check: a writer marks a reader's port broken when the reader has not moved
   for healthy_check_timeout_ms, and the reader, once it runs again, replaces the port by
   an empty one: the whole backlog is lost. Fast DDS's default of 1 s undid the deep port
-  for a node held off the CPU for about 1 s (CI stop 24: 1587 of 3601 samples a topic
+  for a node held off the CPU for about 1 s (CI stop 23: 1587 of 3601 samples a topic
   lost). 5 s keeps the backlog of any stall the port can hold (16384 samples are 1.4 s
   at 1000 rpm, 5.5 s at rate factor 0.25). The price: a port left behind by a process
   that crashed delays the one that next opens it by up to 5 s, once.

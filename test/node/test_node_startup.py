@@ -214,7 +214,7 @@ def test_node_held_off_the_cpu_while_the_engine_publishes_keeps_every_input(
     (config/fastdds_profiles.xml). And 2 s is beyond Fast DDS's default health check of
     1 s, after which the writer marks a port whose reader does not move as broken and
     the reader, once it runs again, replaces it by an empty one, so the whole backlog is
-    lost (CI stop 24: 1587 of 3601 samples a topic lost to a 1 s stall); within the
+    lost (CI stop 23: 1587 of 3601 samples a topic lost to a 1 s stall); within the
     profile's 5 s. At a quarter of the 1000 rpm rate the node drains the backlog
     quickly even on a loaded machine.
     """
