@@ -5,9 +5,10 @@ Runs `skirt bench --rpm R [--rigid]` for each speed, rigid and elastic alternati
 the same minutes (the shared machine drifts about 2x), and times the floor of a step:
 one band LU and one solve per land per sub-step (benchmarks/bench_band_lu.py), with
 the step's own sub-step count, and that floor with the films' right-hand sides solved
-once (the 2 rates; elastic: and the modes, one block solve). Prints JSON: per speed and model the wall and CPU ms
-per 5 deg step, the real-time factor, the work per step, the floor and the ratio of
-the step to it; the load average before and after, the UTC times and the command.
+once (the 2 rates; elastic: and the modes, one block solve). Prints JSON: per speed
+and model the wall and CPU ms per step, the real-time factor and the step's budget,
+the work per step, the floors and the ratio of the step to them; the load average
+before and after, the UTC times and the command.
 Usage: python benchmarks/bench_speeds.py [--rpm 1000,2000,...] [--cycles 3]
 """
 
@@ -67,7 +68,8 @@ def main(argv=None):
                 'ms_per_step': b['ms_per_step'], 'ms_per_step_min': b['ms_per_step_min'],
                 'cpu_ms_per_step': b['cpu_ms_per_step'],
                 'real_time_factor': b['real_time_factor'],
-                'ms_per_step_for_real_time': 5.0 / (6.0 * rpm) * 1e3,
+                # One step's engine time: what skirt bench divides by for the factor.
+                'ms_per_step_for_real_time': b['ms_per_step'] * b['real_time_factor'],
                 'substeps_per_step': b['substeps_per_step'],
                 'land_solves_per_step': b['land_solves_per_step'],
                 'factorizations_per_step': b['factorizations_per_step'],
