@@ -9,7 +9,8 @@ Pressure comes from the core single-zone model, or from a CSV trace
 1 + cycle_variation * N(0, 1) (seeded). With `cycles` > 0 it publishes that many
 cycles plus the closing sample and exits. With `block_samples` > 0 it publishes
 the same samples as skirt_msgs/CrankPressureBlock messages of that many samples
-on /engine/crank_pressure_block instead of the two per-sample topics.
+on /engine/crank_pressure_block instead of the two per-sample topics, ticking
+once a block.
 The per-sample messages are written straight as CDR bytes (io/cdr.py): building
 and converting two messages per sample cost about 14 us each.
 With `wait_for_node` it starts only once skirt_solver's /skirt/status says its
@@ -68,7 +69,8 @@ ENGINE_NODE_PARAMETERS = (
     Parameter('reliable', False, bool,
               description='publish reliable instead of best effort'),
     Parameter('publish_period_s', 0.001, float, 0.0, 1.0, unit='s',
-              description='pacing timer period; each tick publishes the samples due'),
+              description='pacing timer period; each tick publishes the samples due '
+                          '(with block_samples, at least the wall time of one block)'),
     Parameter('block_samples', 0, int, 0, 100000, low_inclusive=True,
               description='publish CrankPressureBlock messages of this many samples on '
                           'engine/crank_pressure_block instead of the per-sample topics '
@@ -150,11 +152,12 @@ def pressure_source(engine_cfg, model_cfg, trace_path='', variation=0.0, seed=0,
 class VirtualEngine(Node):
     """Publishes CrankAngle and FluidPressure samples paced by a timer."""
 
-    def __init__(self, argv=None):
+    def __init__(self, argv=None, context=None):
         """Declare the parameters and set up publishers and the pacing timer."""
         table = table_for(('engine.', 'pressure_model.'))
-        super().__init__('virtual_engine', parameter_overrides=command_line_overrides(
-            argv, table + ENGINE_NODE_PARAMETERS))
+        super().__init__('virtual_engine', context=context,
+                         parameter_overrides=command_line_overrides(
+                             argv, table + ENGINE_NODE_PARAMETERS))
         values = declare(self, table)
         values.update(declare(self, ENGINE_NODE_PARAMETERS))
         for text in unknown_parameter_warnings(self):
@@ -217,6 +220,7 @@ class VirtualEngine(Node):
                 return
             self._t0_wall = time.monotonic()
             self._t0_ns = self.get_clock().now().nanoseconds
+            self._pace_blocks()
             self.get_logger().info(
                 f'publishing at {self.schedule.speed_rpm:g} rpm, every '
                 f'{self.schedule.resolution_deg:g} deg, rate factor {self.rate_factor:g}')
@@ -233,6 +237,15 @@ class VirtualEngine(Node):
         if self.schedule.n_samples is not None and self.published >= self.schedule.n_samples:
             self.done = True
             self.wall_s = time.monotonic() - self._t0_wall
+
+    def _pace_blocks(self):
+        """With blocks, tick once a block from the start: a 1 ms tick cost 40 % of a core."""
+        block_wall_s = self.block_samples * self.schedule.sample_period_s / self.rate_factor
+        if block_wall_s <= self.values['publish_period_s']:
+            return
+        # Started now, the timer ticks just after each block is due (its phase is the start).
+        self.destroy_timer(self._timer)
+        self._timer = self.create_timer(block_wall_s, self._tick)
 
     def log_published(self, how):
         """Log the samples published and their rate, ending with how ('exiting', 'stopped')."""

@@ -18,7 +18,7 @@ from skirt_ros.core.config import EngineConfig, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.io.config_file import load_params
 from skirt_ros.io.messages import time_to_ns
-from skirt_ros.virtual_engine import EngineSchedule, pressure_source
+from skirt_ros.virtual_engine import EngineSchedule, pressure_source, VirtualEngine
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = str(REPO / 'config' / 'skirt.yaml')
@@ -128,6 +128,31 @@ def test_blocks_carry_the_samples_of_the_per_sample_topics(recorder):
     model = CylinderPressureModel(*model_configs())
     np.testing.assert_allclose(np.concatenate([b.cylinder_pressure_pa for b in blocks]),
                                model.pressure_pa(angles), rtol=1e-12)
+
+
+@pytest.mark.parametrize('rate_factor, period_s, tick_s', [
+    (1.0, 0.001, 72 / 6000.0),      # a block of 72 samples at 1000 rpm lasts 12 ms
+    (4.0, 0.001, 72 / 6000.0 / 4),  # faster than real time: a quarter of the wall time
+    (1.0, 0.05, 0.05),              # a publish_period_s longer than a block is kept
+])
+def test_blocks_tick_once_a_block_and_publish_every_sample(ros_context, rate_factor,
+                                                           period_s, tick_s):
+    argv = ['virtual_engine', '--ros-args', '-p', 'block_samples:=72', '-p', 'cycles:=1',
+            '-p', f'rate_factor:={rate_factor}', '-p', f'publish_period_s:={period_s}',
+            '-p', 'engine.speed_rpm:=1000.0', '-p', 'resolution_deg:=1.0']
+    engine = VirtualEngine(argv, context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(engine)
+    try:
+        assert engine._timer.timer_period_ns == round(period_s * 1e9)  # until it starts
+        end = time.monotonic() + 10.0
+        while not engine.done and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        assert engine._timer.timer_period_ns == round(tick_s * 1e9)
+        assert engine.done and engine.published == 721
+    finally:
+        executor.shutdown()
+        engine.destroy_node()
 
 
 def test_start_mid_cycle_and_resolution(recorder):
