@@ -10,7 +10,8 @@ loss-free when every sample published arrived, and complete when every 5 deg ste
 of them was solved. --soak-s S runs one trial of S seconds at rate factor 1 and
 samples the node's memory (VmRSS) every 10 s; Ctrl-C ends it early with the
 figures so far ("interrupted": true). CPU shares of the node, its solver
-process and the engine come from /proc. Prints JSON with the command that produced it.
+process and the engine come from /proc, and the solver process's CPU per solved
+step (counted until the queue has drained). Prints JSON with the command that produced it.
 Usage: python benchmarks/bench_node_load.py [--cycles 10] [--rate-factors 0.5 1 2 4]
        [--rpm 1000] [--block-samples 72] [--soak-s 600] [--set grid.n_axial=12 ...]
 """
@@ -173,6 +174,8 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         raise RuntimeError(f'virtual_engine failed: {text[-500:]}')
     published, engine_wall_s = int(match.group(1)), float(match.group(2))
     values = probe.settled(60.0)
+    # The queue drains after the engine ends: CPU until then, per step solved in all.
+    solver_cpu_settled = sum(c.cpu_s() for c in solver_stats) - solver_cpu0
     now = counters(values)
     got = {k: now[k] - base[k] for k in COUNTERS}
     rss.append(round(node_stat.rss_mb(), 1))
@@ -200,6 +203,8 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         'engine_cpu_percent': round(100.0 * engine_cpu / wall_s, 1),
         # The node's solver process (node parameter solver_process, the default).
         'solver_process_cpu_percent': round(100.0 * solver_cpu / wall_s, 1),
+        'solver_process_cpu_ms_per_solved_step': round(
+            1e3 * solver_cpu_settled / max(got['steps_solved'], 1), 3),
         'node_rss_mb': rss if len(rss) <= 8 else {
             'first': rss[0], 'after_60_s': rss[min(6, len(rss) - 1)], 'max': max(rss),
             'last': rss[-1], 'samples': len(rss)},
