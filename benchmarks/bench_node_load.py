@@ -116,6 +116,11 @@ class ProcStat:
         return math.nan
 
 
+def total_cpu_s(stats):
+    """CPU seconds of several processes (ProcStats) together."""
+    return sum(stat.cpu_s() for stat in stats)
+
+
 COUNTERS = ('crank_angle_received', 'cylinder_pressure_received', 'steps_solved',
             'steps_dropped', 'cycles_skipped', 'resyncs', 'gaps_resumed', 'not_converged',
             'solver_errors')
@@ -139,7 +144,7 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
         engine_stat = ProcStat(engine.pid)
         solver_stats = node_stat.children()
         node_cpu0, t0 = node_stat.cpu_s(), time.monotonic()
-        solver_cpu0 = sum(c.cpu_s() for c in solver_stats)
+        solver_cpu0 = total_cpu_s(solver_stats)
         engine_cpu = 0.0
         rss = []
         next_rss = t0
@@ -166,7 +171,7 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
                 engine.wait(20)
         wall_s = time.monotonic() - t0
         node_cpu = node_stat.cpu_s() - node_cpu0
-        solver_cpu = sum(c.cpu_s() for c in solver_stats) - solver_cpu0
+        solver_cpu = total_cpu_s(solver_stats) - solver_cpu0
         log.seek(0)
         text = log.read()
     match = re.search(r'published (\d+) samples in ([\d.]+) s', text)
@@ -175,7 +180,7 @@ def run_trial(args, factor, probe, node_stat, base, cycles):
     published, engine_wall_s = int(match.group(1)), float(match.group(2))
     values = probe.settled(60.0)
     # The queue drains after the engine ends: CPU until then, per step solved in all.
-    solver_cpu_settled = sum(c.cpu_s() for c in solver_stats) - solver_cpu0
+    solver_cpu_settled = total_cpu_s(solver_stats) - solver_cpu0
     now = counters(values)
     got = {k: now[k] - base[k] for k in COUNTERS}
     rss.append(round(node_stat.rss_mb(), 1))
