@@ -6,7 +6,8 @@ Crank-step scheduling for the live solver: pure logic, no ROS.
 `step_deg` (wrapping at 720 deg). Its stamp is interpolated between the two
 crank samples that bracket the step angle, and its pressure between the two
 pressure samples that bracket that stamp; a step waits for its pressure, for
-at most `pressure_timeout_s` of crank-stream time.
+at most `pressure_timeout_s` of crank-stream time (a gap in the crank stream does
+not count: the node takes the two topics in separate callbacks, in either order).
 
 Bad input (the policy per case; each case counts under its reason):
 
@@ -279,6 +280,10 @@ class CrankStepper:
         self._candidate = None
         self.resyncs += 1
         self._gap_pending = True
+        # Steps from before the gap keep waiting for their pressure (the node may take it
+        # after later crank samples): the gap is not crank-stream time they waited.
+        gap_ns = c_stamp - self._last.stamp_ns
+        self._waiting = deque(w[:-1] + (w[-1] + gap_ns,) for w in self._waiting)
         old_deg = self._last.unwrapped_deg
         start_deg = old_deg + ((c_angle - old_deg) % FULL_CYCLE_DEG or FULL_CYCLE_DEG)
         step = self.config.step_deg
@@ -322,7 +327,11 @@ class CrankStepper:
             self.steps_skipped += 1
             return
         angle = (k % self.config.steps_per_cycle) * self.config.step_deg
-        self._waiting.append((k, angle, stamp_ns, speed, source))
+        # The restart flag goes with the first step scheduled after a gap, whenever the
+        # steps before it are released; the deadline is when its pressure times out.
+        after_gap, self._gap_pending = self._gap_pending, False
+        self._waiting.append((k, angle, stamp_ns, speed, source, after_gap,
+                              stamp_ns + self._timeout_ns))
 
     def _speed(self, k, stamp_ns, speed_rpm, bracket_rate_rpm):
         """Pick the message's speed, else the angle rate; the last good one when absurd."""
@@ -396,10 +405,10 @@ class CrankStepper:
         ready = []
         timeout_ns = self._timeout_ns
         while self._waiting:
-            k, angle, stamp, speed, speed_source = self._waiting[0]
+            k, angle, stamp, speed, speed_source, after_gap, deadline_ns = self._waiting[0]
             paired = self._pressure_at(stamp, timeout_ns)
             if paired is None:
-                if crank_stamp_ns is None or crank_stamp_ns - stamp <= timeout_ns:
+                if crank_stamp_ns is None or crank_stamp_ns <= deadline_ns:
                     break
                 paired = (self._last_good_pressure_pa, 'last_good')
             pressure, source = paired
@@ -410,7 +419,6 @@ class CrankStepper:
                 self.steps_skipped += 1
                 continue
             self.steps_made += 1
-            after_gap, self._gap_pending = self._gap_pending, False
             ready.append(StepRequest(k, angle, stamp, speed, pressure, speed_source, source,
                                      after_gap))
         return ready

@@ -290,6 +290,37 @@ def test_a_300_deg_gap_resumes_after_it_without_steps_across():
     assert all(b.stamp_ns > a.stamp_ns for a, b in zip(before + after, (before + after)[1:]))
 
 
+def test_a_late_pressure_across_a_crank_gap_pairs_with_its_step_and_the_gap_flag_waits():
+    # The node takes the two topics in separate callbacks, so a pressure sample can be
+    # taken after crank samples stamped later. Here the pressure for 400 deg comes after
+    # the crank's 300 deg gap: the step at 400 deg must still pair with it (the gap is not
+    # crank-stream time that the step waited), and the restart flag belongs to the first
+    # step after the gap, not to the step before it that was released last.
+    st = CrankStepper(StepperConfig(pressure_timeout_s=0.02))
+    pressure = lambda t: 1e5 + t * 1e-6                # noqa: E731
+    before = run(st, 0.0, 400)                        # 0..399 deg
+    before += st.add_crank(stamp(400), 400.0, RPM)    # its pressure is late
+    after = []
+    for d in range(701, 704):                         # the gap, then a resync at 702
+        after += st.add_crank(stamp(d), float(d % 720), RPM)
+    assert st.resyncs == 1 and after == []            # 400 deg still waits for its pressure
+    after += st.add_pressure(stamp(400), pressure(stamp(400)))
+    after += feed(st, [stamp(d) for d in range(704, 720)], range(704, 720))
+    assert [s.crank_angle_deg for s in after] == [400.0, 705.0 % 720, 710.0, 715.0]
+    assert [s.after_gap for s in after] == [False, True, False, False]
+    assert [s.pressure_source for s in after] == ['measured'] * 4
+    assert after[0].cylinder_pressure_pa == pressure(stamp(400))
+    assert st.rejected == {'time_gap': 1}
+    # a pressure that never comes still times out, after pressure_timeout_s of crank time
+    # past the gap (120 deg at 1000 rpm), with the last good pressure
+    st.add_crank(stamp(720), 0.0, RPM)
+    late = []
+    for d in range(721, 845):
+        late += st.add_crank(stamp(d), float(d % 720), RPM)
+    assert [s.crank_angle_deg for s in late] == [0.0] and late[0].pressure_source == 'last_good'
+    assert late[0].stamp_ns == stamp(720) and st.rejected['pressure_timeout'] == 1
+
+
 def test_a_restart_5_s_later_is_a_time_gap_not_49_deg_of_invented_steps():
     st = CrankStepper()
     run(st, 0.0, 201)                                 # last good sample: 200 deg
