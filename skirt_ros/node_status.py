@@ -25,7 +25,8 @@ NODE_NAME = 'skirt_solver'
 READY, STOPPING = 'ready', 'stopping'
 
 
-def _matched_key(topic):
+def matched_key(topic):
+    """Return the status key of the publishers an input reader matched on topic."""
     return f'publishers_matched:{topic}'
 
 
@@ -36,7 +37,7 @@ def status_msg(state, matched, values=None):
     values: further key/values (text) to report, e.g. the MCAP path.
     """
     pairs = {'state': state}
-    pairs.update({_matched_key(topic): str(n) for topic, n in matched.items()})
+    pairs.update({matched_key(topic): str(n) for topic, n in matched.items()})
     pairs.update(values or {})
     level = DiagnosticStatus.OK if state == READY else DiagnosticStatus.WARN
     return DiagnosticStatus(level=level, name=f'{NODE_NAME}: status', message=state,
@@ -62,7 +63,7 @@ def inputs_matched(msg, publisher_counts):
     if values.get('state') != READY:
         return False
     try:
-        return all(int(values.get(_matched_key(topic), '0')) >= n
+        return all(int(values.get(matched_key(topic), '0')) >= n
                    for topic, n in publisher_counts.items())
     except ValueError:
         return False

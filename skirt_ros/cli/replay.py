@@ -10,7 +10,7 @@ import sys
 import time
 
 from skirt_ros.io import mcap_read
-from skirt_ros.topics import absolute, CLOCK, INPUTS
+from skirt_ros.topics import absolute, CLOCK, INPUTS, STATUS
 
 DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS)
 NS_PER_S = 1_000_000_000
@@ -42,6 +42,10 @@ def add_arguments(parser):
     parser.add_argument('--delay', type=float, default=0.5, metavar='S',
                         help='then wait S seconds more, so that the subscribers match the '
                              'publishers too (DDS drops samples of unmatched writers)')
+    parser.add_argument('--wait-for-node', type=float, default=10.0, metavar='S',
+                        help='with a skirt_solver node on the graph, wait up to S seconds '
+                             f'until its {STATUS} says that its readers hear every replayed '
+                             'input topic (0 = do not wait) [default 10]')
 
 
 def parse_remaps(items):
@@ -121,6 +125,48 @@ class Replayer:
             time.sleep(0.01)
         return all(p.get_subscription_count() > 0 for p in self.publishers.values())
 
+    def wait_for_node(self, timeout_s):
+        """
+        Wait until every skirt_solver status on the graph says its readers hear our inputs.
+
+        A writer matches a reader tens of ms (under load, over a second) before the
+        reader matches the writer, and the best-effort samples in between are lost
+        (node_status.py). Returns 'heard', 'timeout' or 'no node' (no status topic).
+        """
+        from diagnostic_msgs.msg import DiagnosticStatus
+        import rclpy
+        from skirt_ros import node_status
+        status_type = 'diagnostic_msgs/msg/DiagnosticStatus'
+        names = [name for name, types in self.node.get_topic_names_and_types()
+                 if (name == '/' + STATUS or name.endswith('/' + STATUS))
+                 and status_type in types]
+        if timeout_s <= 0 or not names:
+            return 'no node'
+        latest = {}
+        subs = [self.node.create_subscription(
+            DiagnosticStatus, name, lambda msg, name=name: latest.__setitem__(name, msg),
+            node_status.STATUS_QOS) for name in names]
+        deadline = time.monotonic() + timeout_s
+        try:
+            while self.node.context.ok() and time.monotonic() < deadline:
+                rclpy.spin_once(self.node, timeout_sec=0.01)
+                if len(latest) == len(names) and all(
+                        node_status.inputs_matched(msg, self._input_counts(msg))
+                        for msg in latest.values()):
+                    return 'heard'
+            return 'timeout'
+        finally:
+            for sub in subs:
+                self.node.destroy_subscription(sub)
+
+    def _input_counts(self, status):
+        """{replayed topic the status reports: publishers on the graph}, for inputs_matched."""
+        from skirt_ros import node_status
+        reported = node_status.status_values(status)
+        return {pub.topic_name: self.node.count_publishers(pub.topic_name)
+                for pub in self.publishers.values()
+                if node_status.matched_key(pub.topic_name) in reported}
+
     def _sleep_until(self, t_s, wall0, log0_ns):
         """Sleep until monotonic t_s; the clock goes on meanwhile (wall0 ~ log0_ns)."""
         while self.node.context.ok():
@@ -194,6 +240,9 @@ def check_arguments(args):
         raise ValueError('--start must be >= 0 and --duration > 0 [s]')
     if not 0 <= args.clock <= 10000:
         raise ValueError(f'--clock {args.clock}: must be 0 (off) to 10000 Hz')
+    for name in ('wait_subscribers', 'delay', 'wait_for_node'):
+        if not getattr(args, name) >= 0:    # NaN too
+            raise ValueError(f'--{name.replace("_", "-")} {getattr(args, name)}: must be >= 0 [s]')
     recorded = mcap_read.read_topics(args.log)
     missing = [t for t in args.topics if t not in recorded]
     if missing:
@@ -221,7 +270,14 @@ def run(args):
                             clock_hz=args.clock)
         if not replayer.wait_for_subscribers(args.wait_subscribers):
             node.get_logger().warning('not every topic has a subscriber; publishing anyway')
-        time.sleep(max(0.0, args.delay))
+        heard = replayer.wait_for_node(args.wait_for_node)
+        if heard == 'timeout':
+            node.get_logger().warning(
+                f'skirt_solver does not hear every replayed input after {args.wait_for_node:g} '
+                's (its status); publishing anyway: it may lose the first samples')
+        elif heard == 'heard':
+            node.get_logger().info('skirt_solver hears every replayed input (its status)')
+        time.sleep(args.delay)
         n = replayer.run()
         node.get_logger().info(f'published {n} messages from {args.log}')
         return 0

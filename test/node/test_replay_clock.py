@@ -13,7 +13,7 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, SkirtState
 
-from skirt_ros import topics
+from skirt_ros import node_status, topics
 from skirt_ros.cli import replay as replay_cli
 from skirt_ros.io import offline
 from skirt_ros.io.mcap_log import McapLogger
@@ -59,38 +59,48 @@ def test_clock_option_is_validated(log_path):
     args = parser.parse_args([str(log_path), '--clock', '-1'])
     with pytest.raises(ValueError, match='--clock -1.0: must be 0'):
         replay_cli.check_arguments(args)
+    args = parser.parse_args([str(log_path), '--wait-for-node', '-1'])
+    with pytest.raises(ValueError, match='--wait-for-node -1.0: must be >= 0'):
+        replay_cli.check_arguments(args)
 
 
 def listen(context, got):
     import rclpy
     node = rclpy.create_node('clock_listener', context=context)
     node.create_subscription(Clock, topics.CLOCK, got['clock'].append, QoSProfile(depth=5000))
-    node.create_subscription(SkirtState, topics.absolute(topics.STATE), got['state'].append,
-                             QoSProfile(depth=1000))
+    state_sub = node.create_subscription(SkirtState, topics.absolute(topics.STATE),
+                                         got['state'].append, QoSProfile(depth=1000))
     node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, got['diag'].append, 100)
+    node.create_subscription(DiagnosticStatus, node_status.STATUS_TOPIC, got['status'].append,
+                             node_status.STATUS_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     threading.Thread(target=executor.spin, daemon=True).start()
-    return node, executor
+    return node, executor, state_sub
 
 
 def test_replay_drives_the_clock_and_the_node_follows_it(log_path, ros_context):
-    got = {'clock': [], 'state': [], 'diag': []}
-    listener, executor = listen(ros_context, got)
+    got = {'clock': [], 'state': [], 'diag': [], 'status': []}
+    listener, executor, state_sub = listen(ros_context, got)
     solver = subprocess.Popen(
         [sys.executable, '-m', 'skirt_ros.skirt_node', '--ros-args',
          '-p', 'use_sim_time:=true', '-p', 'grid.n_axial:=8', '-p', 'grid.n_circumferential:=4',
          '-p', 'diagnostics_period_s:=0.005'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
+        # The node's outputs reach the listener: its state writer is matched on our side,
+        # and its status (announced with it; /diagnostics waits for the clock) arrives.
         deadline = time.monotonic() + 60
-        while listener.count_subscribers(offline.CRANK_TOPIC) == 0:
+        while not (got['status'] and state_sub.get_publisher_count()):
             assert time.monotonic() < deadline and solver.poll() is None
             time.sleep(0.05)
         # 120 ms of log at --rate 0.05: 2.4 s of wall time, so the 100 Hz clock ticks often.
-        player = subprocess.run([*SKIRT_REPLAY, str(log_path), '--rate', '0.05',
-                                 '--delay', '1.0'], capture_output=True, text=True, timeout=60)
+        # The replay starts once the node's status says it hears both inputs, then waits
+        # --delay for the listener's /clock reader (it waits for no clock subscriber).
+        player = subprocess.run([*SKIRT_REPLAY, str(log_path), '--rate', '0.05', '--delay', '1'],
+                                capture_output=True, text=True, timeout=60)
         assert player.returncode == 0, player.stderr
+        assert 'skirt_solver hears every replayed input' in player.stderr
         deadline = time.monotonic() + 30
         while len(got['state']) < 145 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -110,14 +120,16 @@ def test_replay_drives_the_clock_and_the_node_follows_it(log_path, ros_context):
     diag_stamps = [time_to_ns(d.header.stamp) for d in got['diag']]
     in_log = [t for t in diag_stamps if first_log <= t <= last_log]
     assert len(in_log) > 10 and set(diag_stamps) - set(in_log) <= {0}
-    assert len(got['state']) == 145
-    assert [time_to_ns(s.header.stamp) for s in got['state']] == \
-        [T0_NS + round(k * 5 * NS_PER_DEG) for k in range(145)]
+    # Every step, at the recorded stamps (a lost crank sample would move one by 1 ns;
+    # the last /diagnostics comes before the last inputs: the clock stops at the log's end).
+    want = [T0_NS + round(k * 5 * NS_PER_DEG) for k in range(145)]
+    stamps = [time_to_ns(s.header.stamp) for s in got['state']]
+    assert stamps == want, [(t - T0_NS) / (5 * NS_PER_DEG) for t in set(want) - set(stamps)]
 
 
 def test_clock_zero_publishes_no_clock(log_path, ros_context):
-    got = {'clock': [], 'state': [], 'diag': []}
-    listener, executor = listen(ros_context, got)
+    got = {'clock': [], 'state': [], 'diag': [], 'status': []}
+    listener, executor, _ = listen(ros_context, got)
     crank = []
     listener.create_subscription(CrankAngle, offline.CRANK_TOPIC, crank.append,
                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
