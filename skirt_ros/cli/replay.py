@@ -16,6 +16,7 @@ DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS)
 NS_PER_S = 1_000_000_000
 DEFAULT_CLOCK_HZ = 100.0
 _SLEEP_SLICE_S = 0.05
+_UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'     # rmw's name of an endpoint whose node is not known yet
 
 
 def add_arguments(parser):
@@ -43,9 +44,9 @@ def add_arguments(parser):
                         help='then wait S seconds more, so that the subscribers match the '
                              'publishers too (DDS drops samples of unmatched writers)')
     parser.add_argument('--wait-for-node', type=float, default=10.0, metavar='S',
-                        help='with a skirt_solver node on the graph, wait up to S seconds '
+                        help='when a skirt_solver node subscribes, wait up to S seconds '
                              f'until its {STATUS} says that its readers hear every replayed '
-                             'input topic (0 = do not wait) [default 10]')
+                             'topic (0 = do not wait) [default 10]')
 
 
 def parse_remaps(items):
@@ -127,37 +128,61 @@ class Replayer:
 
     def wait_for_node(self, timeout_s):
         """
-        Wait until every skirt_solver status on the graph says its readers hear our inputs.
+        Wait until each skirt_solver that subscribes to our topics says it hears them.
 
         A writer matches a reader tens of ms (under load, over a second) before the
         reader matches the writer, and the best-effort samples in between are lost
-        (node_status.py). Returns 'heard', 'timeout' or 'no node' (no status topic).
+        (node_status.py). The graph names the subscribers; a skirt_solver among them
+        (by name, or by a status topic in its namespace) is waited for on its
+        <namespace>/skirt/status. Returns 'heard', 'timeout', or 'no node' when every
+        replayed topic has subscribers and none of them is a skirt_solver, 'no
+        subscriber' when a topic still had none at the timeout.
         """
         from diagnostic_msgs.msg import DiagnosticStatus
         import rclpy
         from skirt_ros import node_status
-        status_type = 'diagnostic_msgs/msg/DiagnosticStatus'
-        names = [name for name, types in self.node.get_topic_names_and_types()
-                 if (name == '/' + STATUS or name.endswith('/' + STATUS))
-                 and status_type in types]
-        if timeout_s <= 0 or not names:
-            return 'no node'
-        latest = {}
-        subs = [self.node.create_subscription(
-            DiagnosticStatus, name, lambda msg, name=name: latest.__setitem__(name, msg),
-            node_status.STATUS_QOS) for name in names]
+        latest, subs = {}, {}
         deadline = time.monotonic() + timeout_s
+        solvers = None
         try:
             while self.node.context.ok() and time.monotonic() < deadline:
-                rclpy.spin_once(self.node, timeout_sec=0.01)
-                if len(latest) == len(names) and all(
-                        node_status.inputs_matched(msg, self._input_counts(msg))
-                        for msg in latest.values()):
+                solvers = self._solver_status_topics()
+                if solvers is not None and not solvers:
+                    return 'no node'
+                for name in solvers or ():
+                    if name not in subs:
+                        subs[name] = self.node.create_subscription(
+                            DiagnosticStatus, name,
+                            lambda msg, name=name: latest.__setitem__(name, msg),
+                            node_status.STATUS_QOS)
+                rclpy.spin_once(self.node, timeout_sec=0.02)
+                if solvers and all(name in latest and node_status.inputs_matched(
+                        latest[name], self._input_counts(latest[name])) for name in solvers):
                     return 'heard'
-            return 'timeout'
+            return 'timeout' if solvers else 'no subscriber'
         finally:
-            for sub in subs:
+            for sub in subs.values():
                 self.node.destroy_subscription(sub)
+
+    def _solver_status_topics(self):
+        """
+        Return the status topics of the skirt_solvers subscribed to our topics.
+
+        None while a replayed topic has no subscriber yet, or one whose node is not yet
+        known (DDS discovers an endpoint before the node that owns it).
+        """
+        from skirt_ros import node_status
+        on_graph = {name for name, _ in self.node.get_topic_names_and_types()}
+        found = set()
+        for pub in self.publishers.values():
+            infos = self.node.get_subscriptions_info_by_topic(pub.topic_name)
+            if not infos or any(i.node_name == _UNKNOWN_NODE for i in infos):
+                return None
+            for info in infos:
+                status = f"{info.node_namespace.rstrip('/')}/{STATUS}"
+                if info.node_name == node_status.NODE_NAME or status in on_graph:
+                    found.add(status)
+        return found
 
     def _input_counts(self, status):
         """{replayed topic the status reports: publishers on the graph}, for inputs_matched."""
@@ -268,10 +293,11 @@ def run(args):
         replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
                             start_s=args.start, duration_s=args.duration, loop=args.loop,
                             clock_hz=args.clock)
-        if not replayer.wait_for_subscribers(args.wait_subscribers):
+        subscribed = replayer.wait_for_subscribers(args.wait_subscribers)
+        heard = replayer.wait_for_node(args.wait_for_node) if args.wait_for_node > 0 else ''
+        if heard == 'no subscriber' or not (subscribed or heard):
             node.get_logger().warning('not every topic has a subscriber; publishing anyway')
-        heard = replayer.wait_for_node(args.wait_for_node)
-        if heard == 'timeout':
+        elif heard == 'timeout':
             node.get_logger().warning(
                 f'skirt_solver does not hear every replayed input after {args.wait_for_node:g} '
                 's (its status); publishing anyway: it may lose the first samples')
