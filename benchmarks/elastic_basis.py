@@ -11,6 +11,7 @@ the basis against the dense C on that step's own load F: |C F - C_r F|, also
 relative to |C F|. Costs are CPU seconds (time.process_time) per step, which a
 shared machine's load distorts less than wall time; the load is printed.
 Usage: python benchmarks/elastic_basis.py [--basis eigen:8 loads:6 ...] [--set key=value]
+       [--train-set key=value] [--train-speeds 1000 3000 6000]
 """
 
 import argparse
@@ -71,6 +72,9 @@ def main():
     parser.add_argument('--train-set', action='append', default=[], metavar='KEY=VALUE',
                         help='overrides of the run whose loads train the loads basis '
                         '(default: the same case)')
+    parser.add_argument('--train-speeds', nargs='+', type=float, default=[], metavar='RPM',
+                        help='train the loads basis on the cycles at these speeds together '
+                        '(as elastic.load_basis_speeds_rpm does)')
     args = parser.parse_args()
     overrides = list(args.set)
     config = load_sim_config(None, overrides)
@@ -84,6 +88,10 @@ def main():
         if args.train_set:
             train_cfg = load_sim_config(None, overrides + args.train_set)
             forces = _run(train_cfg, reference_op, dense)[1]
+        if args.train_speeds:
+            forces = np.vstack([_run(load_sim_config(
+                None, overrides + args.train_set + [f'engine.speed_rpm={rpm}']),
+                reference_op, dense)[1] for rpm in args.train_speeds])
         out['reference'] = ref
         for spec in args.basis:
             kind, rank = spec.split(':')

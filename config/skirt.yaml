@@ -99,7 +99,8 @@ skirt_solver:
       rank: 0                       # 0 = dense compliance
       cache_dir: ""
       modal_error: 1.0e-2           # eigenmodes kept: 2-norm error bound (docs/ELASTIC.md)
-      load_modes: 0                 # 0 = eigenmodes; N = N POD load modes (experimental)
+      load_modes: 0                 # 0 = eigenmodes; N = N POD load modes (docs/ELASTIC.md)
+      load_basis_speeds_rpm: []     # speeds that train the load modes ([] = engine.speed_rpm)
 virtual_engine:
   ros__parameters:
     resolution_deg: 1.0

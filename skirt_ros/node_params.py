@@ -118,12 +118,14 @@ def declare(node, params, choices=None):
     values = {}
     for param in params:
         default = list(param.default) if param.value_type is list else param.default
+        if default == []:   # rclpy would type an empty list a byte array: give the type only
+            default = RosParameter.Type.DOUBLE_ARRAY
         try:
             value = node.declare_parameter(
                 param.key, default, descriptor(param, choices.get(param.key))).value
         except Exception as err:  # noqa: B902 rclpy raises several unrelated types here
             raise ConfigError(f'parameter {param.key}: {err}') from None
-        values[param.key] = list(value) if param.value_type is list else value
+        values[param.key] = list(value or ()) if param.value_type is list else value
     return values
 
 

@@ -240,6 +240,10 @@ PARAMETERS = (
        'elastic unknowns of the step: 0 = the eigenmodes of modal_error; N > 0 = the N '
        'leading POD modes of the loads of one periodic cycle run with the eigenmodes '
        '(Galerkin compliance, docs/ELASTIC.md; experimental)', low_inclusive=True),
+    _p('elastic.load_basis_speeds_rpm', [], list, unit='rpm',
+       description='engine speeds whose periodic cycles train the load basis together, '
+                   'e.g. the speed range of a bench for the live node ([] = engine.speed_rpm '
+                   'alone); each in (0, 20000]'),
 )
 
 PARAMETER_BY_KEY = {p.key: p for p in PARAMETERS}
@@ -506,6 +510,7 @@ class ElasticConfig:
     cache_dir: str
     modal_error: float
     load_modes: int
+    load_basis_speeds_rpm: tuple
 
 
 def resolve_oil(values, oils=None):
@@ -559,11 +564,16 @@ def _check_cross_keys(values):
     if abs(n - round(n)) > 1e-9 * n:
         raise ConfigError(f'solver.step_deg = {step!r}: must divide 720 into a whole number '
                           f'of steps, in (0, 30] deg (e.g. 5, 2.5, 1)')
+    speeds = values['elastic.load_basis_speeds_rpm']
+    if not all(0.0 < v <= 20000.0 for v in speeds):
+        raise ConfigError(f'elastic.load_basis_speeds_rpm = {list(speeds)!r}: each speed must '
+                          'be in (0, 20000] rpm')
     load_modes = values['elastic.load_modes']
-    if load_modes > round(n):
+    n_samples = round(n) * max(1, len(speeds))
+    if load_modes > n_samples:
         raise ConfigError(f'elastic.load_modes = {load_modes}: must be in '
-                          f'[0, {round(n)}], at most the steps of the one cycle it is trained '
-                          'on (720 / solver.step_deg)')
+                          f'[0, {n_samples}], at most the steps of the cycles it is trained '
+                          'on (720 / solver.step_deg per speed of elastic.load_basis_speeds_rpm)')
     if values['piston.profile.kind'] == 'table':
         ys = values['piston.profile.table_axial_position_m']
         qs = values['piston.profile.table_profile_m']

@@ -11,6 +11,7 @@ configuration, so the training run is paid once per case. docs/ELASTIC.md
 gives its accuracy against the dense compliance.
 """
 
+import dataclasses
 import json
 
 import numpy as np
@@ -28,18 +29,30 @@ def cycle_loads_n(steps, node_area_m2):
 
 
 def training_loads_n(config, compliance, simulation_class):
-    """Run the case to periodic with the eigenmodes; return the loads of its last cycle."""
+    """
+    Run the case to periodic with the eigenmodes; return the loads of its last cycle.
+
+    With elastic.load_basis_speeds_rpm, one run per speed (the rest of the case as
+    configured), their last cycles' loads stacked: a basis for a live engine whose
+    speed moves over that range.
+    """
     from skirt_ros.core.pressure_model import CylinderPressureModel
     from skirt_ros.core.runner import run_cycles
-    sim = simulation_class(config)
-    sim.compliance = compliance
-    run = run_cycles(config, CylinderPressureModel(config.engine, config.pressure_model),
-                     until_periodic=True, simulation=sim)
-    if not run.converged:
-        raise ValueError(f'elastic.load_modes = {config.elastic.load_modes}: the training run '
-                         'with the eigenmodes did not become periodic '
-                         f'({run.failure_reason or "solver.max_cycles reached"})')
-    return cycle_loads_n(run.last_cycle, sim.grid.node_area_m2)
+    speeds = config.elastic.load_basis_speeds_rpm or (config.engine.speed_rpm,)
+    loads = []
+    for speed_rpm in speeds:
+        case = dataclasses.replace(config, engine=dataclasses.replace(
+            config.engine, speed_rpm=float(speed_rpm)))
+        sim = simulation_class(case)
+        sim.compliance = compliance
+        run = run_cycles(case, CylinderPressureModel(case.engine, case.pressure_model),
+                         until_periodic=True, simulation=sim)
+        if not run.converged:
+            raise ValueError(f'elastic.load_modes = {config.elastic.load_modes}: the training '
+                             f'run at {speed_rpm:g} rpm with the eigenmodes did not become '
+                             f'periodic ({run.failure_reason or "solver.max_cycles reached"})')
+        loads.append(cycle_loads_n(run.last_cycle, sim.grid.node_area_m2))
+    return np.vstack(loads)
 
 
 def load_basis(config, compliance, simulation_class):
