@@ -38,6 +38,7 @@ from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.core.elastic.load_basis import describe_skirt
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
@@ -116,7 +117,7 @@ class SkirtSolverNode(Node):
         self.get_logger().info(
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
-            f'oil {self.config.oil.name}')
+            f'oil {self.config.oil.name}, {describe_skirt(self.config)}')
         self._publish_status(node_status.READY)
 
     def _start_solver(self, own_process):

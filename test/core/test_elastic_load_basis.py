@@ -87,3 +87,16 @@ def test_a_basis_trained_over_speeds_carries_each_speed_better_than_one_trained_
     # (measured: 0.38x at 4000 rpm, 2.3x at 1000 rpm, 0.53x over both speeds)
     assert dropped[4000.0][1] < 0.5 * dropped[4000.0][0], dropped
     assert sum(d[1] for d in dropped.values()) < sum(d[0] for d in dropped.values()), dropped
+
+
+def test_the_node_log_names_the_skirt_model_and_its_basis():
+    from skirt_ros.core.elastic.load_basis import describe_skirt
+    assert describe_skirt(SimConfig.from_flat({'elastic.enabled': False})) == 'rigid skirt'
+    assert describe_skirt(SimConfig.from_flat({})) == (
+        'elastic skirt, the eigenmodes of its compliance within elastic.modal_error 0.01 '
+        '(2-norm bound)')
+    assert describe_skirt(SimConfig.from_flat({'elastic.load_modes': 10})) == \
+        'elastic skirt, 10 load modes trained at 1000 rpm'
+    pooled = {'elastic.load_modes': 10, 'elastic.load_basis_speeds_rpm': [1000, 3000, 6000]}
+    assert describe_skirt(SimConfig.from_flat(pooled)) == \
+        'elastic skirt, 10 load modes trained at 1000, 3000, 6000 rpm'

@@ -22,6 +22,19 @@ from skirt_ros.core.elastic.operators import LowRankCompliance
 LOAD_BASIS_PREFIX = 'load_basis'
 
 
+def describe_skirt(config):
+    """Say in one line which skirt model (and which elastic basis) config steps, for logs."""
+    el = config.elastic
+    if not el.enabled:
+        return 'rigid skirt'
+    if el.load_modes <= 0:
+        return (f'elastic skirt, the eigenmodes of its compliance within elastic.modal_error '
+                f'{el.modal_error:g} (2-norm bound)')
+    speeds = el.load_basis_speeds_rpm or (config.engine.speed_rpm,)
+    return (f'elastic skirt, {el.load_modes} load modes trained at '
+            f'{", ".join(f"{v:g}" for v in speeds)} rpm')
+
+
 def cycle_loads_n(steps, node_area_m2):
     """Nodal loads (steps, nodes) in N of the film plus contact pressure of each step."""
     return np.array([((s.hydrodynamic_pressure_pa + s.contact_pressure_pa)
