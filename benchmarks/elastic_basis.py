@@ -85,13 +85,13 @@ def main():
         dense = sim.compliance.matrix
         reference_op = LowRankCompliance.from_dense(dense, rel_error=config.elastic.modal_error)
         ref, forces = _run(config, reference_op, dense)
-        if args.train_set:
-            train_cfg = load_sim_config(None, overrides + args.train_set)
-            forces = _run(train_cfg, reference_op, dense)[1]
-        if args.train_speeds:
+        if args.train_speeds:   # each speed's run takes --train-set too
             forces = np.vstack([_run(load_sim_config(
                 None, overrides + args.train_set + [f'engine.speed_rpm={rpm}']),
                 reference_op, dense)[1] for rpm in args.train_speeds])
+        elif args.train_set:
+            train_cfg = load_sim_config(None, overrides + args.train_set)
+            forces = _run(train_cfg, reference_op, dense)[1]
         out['reference'] = ref
         for spec in args.basis:
             kind, rank = spec.split(':')

@@ -240,14 +240,22 @@ PARAMETERS = (
        'elastic unknowns of the step: 0 = the eigenmodes of modal_error; N > 0 = the N '
        'leading POD modes of the loads of one periodic cycle run with the eigenmodes '
        '(Galerkin compliance, docs/ELASTIC.md; experimental)', low_inclusive=True),
-    _p('elastic.load_basis_speeds_rpm', [], list, unit='rpm',
-       description='engine speeds whose periodic cycles train the load basis together, '
-                   'e.g. the speed range of a bench for the live node ([] = engine.speed_rpm '
-                   'alone); each in (0, 20000]'),
+    _p('elastic.load_basis_speeds_rpm', [], list, 0.0, 20000.0, 'rpm',
+       'engine speeds whose periodic cycles train the load basis together, e.g. the speed '
+       'range of a bench for the live node ([] = engine.speed_rpm alone)'),
 )
 
 PARAMETER_BY_KEY = {p.key: p for p in PARAMETERS}
 DEFAULTS = {p.key: p.default for p in PARAMETERS}
+
+
+def _in_range(param, value):
+    """Tell whether a number lies in param's range (low, high and their inclusiveness)."""
+    low_ok = param.low is None or value > param.low or (
+        param.low_inclusive and value == param.low)
+    high_ok = param.high is None or value < param.high or (
+        param.high_inclusive and value == param.high)
+    return low_ok and high_ok
 
 
 def _check_value(param, value):
@@ -270,6 +278,8 @@ def _check_value(param, value):
                 for v in value):
             raise ConfigError(f'{head} a list of finite numbers' + (f' [{param.unit}]'
                                                                     if param.unit else ''))
+        if not all(_in_range(param, v) for v in value):
+            raise ConfigError(f'{param.key} = {value!r}: each value must be in {rng}')
         return tuple(float(v) for v in value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         kind = 'an integer' if param.value_type is int else 'a number'
@@ -282,11 +292,7 @@ def _check_value(param, value):
         value = int(value)
     else:
         value = float(value)
-    low_ok = param.low is None or value > param.low or (
-        param.low_inclusive and value == param.low)
-    high_ok = param.high is None or value < param.high or (
-        param.high_inclusive and value == param.high)
-    if not (low_ok and high_ok):
+    if not _in_range(param, value):
         kind = 'an integer in' if param.value_type is int else 'in'
         raise ConfigError(f'{head} {kind} {rng}')
     return value
@@ -565,9 +571,6 @@ def _check_cross_keys(values):
         raise ConfigError(f'solver.step_deg = {step!r}: must divide 720 into a whole number '
                           f'of steps, in (0, 30] deg (e.g. 5, 2.5, 1)')
     speeds = values['elastic.load_basis_speeds_rpm']
-    if not all(0.0 < v <= 20000.0 for v in speeds):
-        raise ConfigError(f'elastic.load_basis_speeds_rpm = {list(speeds)!r}: each speed must '
-                          'be in (0, 20000] rpm')
     load_modes = values['elastic.load_modes']
     n_samples = round(n) * max(1, len(speeds))
     if load_modes > n_samples:

@@ -20,10 +20,11 @@ def test_every_default_passes_its_own_range():
     for p in PARAMETERS:
         if p.choices:
             assert p.default in p.choices, p.key
-        if p.low is not None:
-            assert p.default > p.low or (p.low_inclusive and p.default == p.low), p.key
-        if p.high is not None:
-            assert p.default < p.high or (p.high_inclusive and p.default == p.high), p.key
+        for value in (p.default if p.value_type is list else [p.default]):  # a list: each
+            if p.low is not None:
+                assert value > p.low or (p.low_inclusive and value == p.low), p.key
+            if p.high is not None:
+                assert value < p.high or (p.high_inclusive and value == p.high), p.key
 
 
 def test_engine_derived_quantities():

@@ -50,7 +50,7 @@ def test_more_load_modes_than_steps_in_the_training_cycle_are_refused():
     with pytest.raises(ConfigError, match=r'elastic.load_modes = 289: must be in \[0, 288\]'):
         SimConfig.from_flat({**two, 'elastic.load_modes': 289})
     with pytest.raises(ConfigError, match=r'elastic.load_basis_speeds_rpm = \[1000.0, 0.0\]: '
-                                          r'each speed must be in \(0, 20000\] rpm'):
+                                          r'each value must be in \(0, 20000\] rpm'):
         SimConfig.from_flat({'elastic.load_basis_speeds_rpm': [1000.0, 0.0]})
 
 
