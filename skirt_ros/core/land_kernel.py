@@ -292,7 +292,12 @@ def _update_set(free, cav, p, theta, seen, n_seen):
         for j in range(n_c):
             p_max = max(p_max, abs(p[i, j]))
     p_tol = SET_TOLERANCE * p_max
-    new = cav.copy()
+    if n_seen[0] == seen.shape[0]:
+        grown = np.empty((2 * seen.shape[0], n_s, n_c), dtype=np.bool_)
+        grown[:n_seen[0]] = seen
+        seen = grown
+    new = seen[n_seen[0]]   # the block-switched set, kept in seen only if it is counted
+    new[:, :] = cav
     count = 0
     worst_cav, worst_act = -1, -1
     best_cav, best_act = 0.0, 0.0
@@ -324,19 +329,14 @@ def _update_set(free, cav, p, theta, seen, n_seen):
         if same:
             repeated = True
             break
-    if n_seen[0] == seen.shape[0]:
-        grown = np.empty((2 * seen.shape[0], n_s, n_c), dtype=np.bool_)
-        grown[:n_seen[0]] = seen
-        seen = grown
-    seen[n_seen[0]] = new
     n_seen[0] += 1
-    if repeated:
-        new[:, :] = cav
+    if repeated:    # only the worst violator of each kind switches
         if worst_cav >= 0:
-            new[worst_cav // n_c, worst_cav % n_c] = True
+            cav[worst_cav // n_c, worst_cav % n_c] = True
         if worst_act >= 0:
-            new[worst_act // n_c, worst_act % n_c] = False
-    cav[:, :] = new
+            cav[worst_act // n_c, worst_act % n_c] = False
+    else:
+        cav[:, :] = new
     return count, seen
 
 

@@ -18,7 +18,9 @@ import numpy as np
 from skirt_ros.core.contact import contact_pressure
 from skirt_ros.core.land_kernel import _solve_lands, OK
 from skirt_ros.core.rheology import film_viscosity
-from skirt_ros.core.step_kernels import film_change_ratio, film_m, load_derivatives
+from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ratio
+from skirt_ros.core.step_kernels import film_m
+from skirt_ros.core.step_kernels import load_derivatives
 from skirt_ros.core.step_kernels import pressure_loads, shear_sums
 
 # What one sub-step gives the Newton: the film h = h_base_m + sum_j x_j dh_dx[j] per
@@ -187,7 +189,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
         for k in range(n_modes):
             jac[2 + k, 2 + k] += 1.0 / case.compliance_m_per_n[k]
     # The trial's own friction enters the next iteration's residual: it must be finite too.
-    ok = status == OK and np.all(np.isfinite(res_lagged)) and np.all(np.isfinite(fric))
+    ok = status == OK and all_finite(res_lagged) and all_finite(fric)
     return State(ok, x, h, p, theta, p_c, fric, force, moment, modal, res_lagged, jac, z,
                  scales, solved)
 
@@ -201,14 +203,17 @@ def _newton_step(jac, rhs):
     fully cavitated land), so a hard step never fails.
     """
     n = rhs.shape[0]
-    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(rhs))):
+    if not (all_finite(jac) and all_finite(rhs)):
         return np.zeros(n)
     a = jac.copy()
     b = rhs.copy()
     singular = False
     # Element loops, not row slices: no temporary array per row (the same arithmetic).
     for k in range(n):
-        piv = k + np.argmax(np.abs(a[k:, k]))
+        piv = k     # the first largest |a[i, k]|, i >= k, as np.argmax finds it
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[piv, k]):
+                piv = i
         if a[piv, k] == 0.0:
             singular = True
             break
@@ -227,7 +232,7 @@ def _newton_step(jac, rhs):
             for j in range(i + 1, n):
                 s += a[i, j] * b[j]
             b[i] = (b[i] - s) / a[i, i]
-        if np.all(np.isfinite(b)):
+        if all_finite(b):
             return b
     return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]
 
@@ -256,17 +261,21 @@ def _toward_hold(start, hold, case, settings):
     extrapolated start could put a node below zero film, where the trust region
     of the Newton steps no longer acts (the cause of issue 14's runaways).
     """
-    h_s = film_m(case.h_base_m, start, case.dh_dx)
-    h_h = film_m(case.h_base_m, hold, case.dh_dx)
     keep = 1.0 - settings.trust_ratio
     t = 1.0
-    n_s, n_c = h_s.shape
+    g = case.dh_dx
+    n_s, n_c = case.h_base_m.shape
     for i in range(n_s):
         for j in range(n_c):
-            target = keep * h_h[i, j]
-            if h_s[i, j] < target:
-                gap = h_h[i, j] - h_s[i, j]
-                t = min(t, (h_h[i, j] - target) / gap) if gap > 0.0 else 0.0
+            # The films at start and at hold, as film_m sums them.
+            h_s = h_h = case.h_base_m[i, j]
+            for k in range(start.shape[0]):
+                h_s += start[k] * g[k, i, j]
+                h_h += hold[k] * g[k, i, j]
+            target = keep * h_h
+            if h_s < target:
+                gap = h_h - h_s
+                t = min(t, (h_h - target) / gap) if gap > 0.0 else 0.0
     t = max(t, 0.0)
     return hold + t * (start - hold)
 
@@ -274,18 +283,23 @@ def _toward_hold(start, hold, case, settings):
 @njit(cache=True, nogil=True)
 def _norm(residual, skirt):
     """Size of a residual in N: force, moment over the skirt length, modal forces."""
-    scaled = residual.copy()
-    scaled[1] /= skirt.skirt_length_m
-    return np.sqrt(np.sum(scaled * scaled))
+    total = 0.0
+    for k in range(residual.shape[0]):
+        r_k = residual[k] / skirt.skirt_length_m if k == 1 else residual[k]
+        total += r_k * r_k
+    return np.sqrt(total)
 
 
 @njit(cache=True, nogil=True)
 def _settled(delta, case, settings):
     """Tell whether a Newton step moves e (and the deformation) by less than the tolerance."""
     tol = settings.eccentricity_tolerance_m
-    if np.max(np.abs(delta[:2])) * case.dt_s / case.bdf_coefficient > tol:
+    if max(abs(delta[0]), abs(delta[1])) * case.dt_s / case.bdf_coefficient > tol:
         return False
-    return delta.shape[0] == 2 or np.max(np.abs(delta[2:])) <= tol
+    for k in range(2, delta.shape[0]):
+        if abs(delta[k]) > tol:
+            return False
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -334,7 +348,7 @@ def _predicted(state, x, case, skirt, settings):
                     if p[i, jj] < -p_tol:
                         ok = False
                     p[i, jj] = max(p[i, jj], 0.0)
-    ok = ok and np.all(np.isfinite(theta)) and np.all(h > 0.0)
+    ok = ok and all_finite(theta) and all_positive(h)
     p_c, _ = _contact(h, skirt)
     fric = friction(p, theta, h, p_c, viscosity_pa_s(h, case), case.u_liner_m_s,
                     case.contact_shear, case.tan_conrod, skirt)
@@ -442,5 +456,5 @@ def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess
         return HELD, x, held, 0, False
     x, state, it, converged = _converged(state.x, state, case, skirt, settings, sets,
                                          counters, work)
-    physical = np.min(state.h) >= settings.min_film_m and np.all(np.isfinite(state.friction))
+    physical = np.min(state.h) >= settings.min_film_m and all_finite(state.friction)
     return SOLVED, x, state, it, converged and physical

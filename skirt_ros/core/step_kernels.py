@@ -10,6 +10,24 @@ import numpy as np
 
 
 @njit(cache=True, nogil=True)
+def all_finite(a):
+    """np.all(np.isfinite(a)) without its temporary array (the stepper asks per trial)."""
+    for v in a.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def all_positive(a):
+    """np.all(a > 0.0) without its temporary array."""
+    for v in a.flat:
+        if not v > 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def film_m(h_base, x, g):
     """Film h = h_base + sum_j x_j g_j [m]."""
     h = h_base.copy()

@@ -25,7 +25,7 @@ from skirt_ros.core.newton_kernel import blank_state, Case, modal_weights, Setti
 from skirt_ros.core.newton_kernel import solve_substep, SUBSTEPS, viscosity_pa_s
 from skirt_ros.core.rheology import CST_TO_M2_S, FilmRheology, liner_temperature_at_c
 from skirt_ros.core.rheology import vogel_cst
-from skirt_ros.core.step_kernels import field_summary, shear_sums
+from skirt_ros.core.step_kernels import all_finite, field_summary, shear_sums
 from skirt_ros.core.stepper_state import copy_buffers, forget_history, state_views_kernel
 
 # Loads and oil of each sub-step (arrays, one entry per sub-step).
@@ -253,16 +253,19 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     e, rate, content = state.e_m, state.e_rate_m_s, state.content_m
     for k in range(n_sub):
         has_history = state.dt_before_s[0] > 0.0
+        e_hist, rate_hist = np.empty(2), np.empty(2)
         if has_history:     # BDF2 with variable steps
             step_ratio = dt_s / state.dt_before_s[0]
             bdf_coefficient = (1.0 + 2.0 * step_ratio) / (1.0 + step_ratio)
             c1, c2 = 1.0 + step_ratio, step_ratio * step_ratio / (1.0 + step_ratio)
-            e_hist = (c1 * e - c2 * state.e_before_m) / bdf_coefficient
-            rate_hist = c1 * rate - c2 * state.e_rate_before_m_s
+            for i in range(2):  # element loops: numpy's arithmetic without its temporaries
+                e_hist[i] = (c1 * e[i] - c2 * state.e_before_m[i]) / bdf_coefficient
+                rate_hist[i] = c1 * rate[i] - c2 * state.e_rate_before_m_s[i]
             r_hist = _difference(c1, content, c2, state.content_before_m)
         else:               # backward Euler on the very first step
-            bdf_coefficient, e_hist, rate_hist, r_hist = 1.0, e.copy(), rate.copy(), \
-                content.copy()
+            bdf_coefficient, r_hist = 1.0, content.copy()
+            e_hist[:] = e
+            rate_hist[:] = rate
         # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
         dh_dx = np.empty((n_x,) + h_rigid_m.shape)
         dh_dx[0] = dh_de[0] * (dt_s / bdf_coefficient)
@@ -296,14 +299,18 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         for i in range(n_starts):
             starts[i] = x_last
         if has_history:
-            starts[0, :2] = 2.0 * rate - state.e_rate_before_m_s
+            for i in range(2):
+                starts[0, i] = 2.0 * rate[i] - state.e_rate_before_m_s[i]
             # The mode amplitudes are states, not rates: extrapolated linearly in time.
             # Their last values lag the extrapolated e by a sub-step, a start so far off
             # near firing that it cost 2.6x the land solves (docs/ELASTIC.md).
-            starts[0, 2:] = state.amplitudes_m + (dt_s / state.dt_before_s[0]) * (
-                state.amplitudes_m - state.amplitudes_before_m)
+            ratio = dt_s / state.dt_before_s[0]
+            for m in range(n_modes):
+                starts[0, 2 + m] = state.amplitudes_m[m] + ratio * (
+                    state.amplitudes_m[m] - state.amplitudes_before_m[m])
         starts[n_starts - 2, :2] = 0.0
-        starts[n_starts - 1, :2] = (e - e_hist) * (bdf_coefficient / dt_s)
+        for i in range(2):
+            starts[n_starts - 1, i] = (e[i] - e_hist[i]) * (bdf_coefficient / dt_s)
         # The fields extrapolated from the last two sub-steps predict the cavitated sets.
         two_fields = state.n_fields[0] == 2
         if two_fields:
@@ -320,7 +327,9 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         iterations += it
         counters[SUBSTEPS] += 1
         converged = converged and ok
-        e_new = e_hist + x[:2] * (dt_s / bdf_coefficient)
+        e_new = np.empty(2)
+        for i in range(2):
+            e_new[i] = e_hist[i] + x[i] * (dt_s / bdf_coefficient)
         state.e_before_m[:] = e
         state.amplitudes_before_m[:] = state.amplitudes_m
         state.e_rate_before_m_s[:] = rate
@@ -328,7 +337,9 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         state.dt_before_s[0] = dt_s
         e[:] = e_new
         rate[:] = x[:2]
-        content[:] = sub.theta * sub.h
+        for i in range(n_s):
+            for j in range(h_rigid_m.shape[1]):
+                content[i, j] = sub.theta[i, j] * sub.h[i, j]
         state.amplitudes_m[:] = x[2:]
         state.field_pressure_pa[0] = state.field_pressure_pa[1]
         state.field_fill[0] = state.field_fill[1]
@@ -337,7 +348,7 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         state.field_fill[1] = sub.theta
         state.field_dt_s[1] = dt_s
         state.n_fields[0] = min(state.n_fields[0] + 1, 2)
-        e_finite = e_finite and np.all(np.isfinite(e_new))
+        e_finite = e_finite and all_finite(e_new)
         converged = _accurate(state, dt_s, e_new, time_error_tolerance_m) and converged
     fields_out[FILM] = sub.h
     fields_out[PRESSURE] = sub.p
