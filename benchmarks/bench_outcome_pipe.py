@@ -3,8 +3,9 @@ What one step's outcome costs on the pipe from the solver process: pickled as is
 
 Steps the default rigid case (30x8 grid per land) for a cycle, then times pickle.dumps
 (the solver process) and pickle.loads (the node) of each step's StepOutcome, as the
-dataclass with its seven arrays and as solver_process.pack_outcomes sends it, in
-alternating rounds. Prints JSON: microseconds per step at each end, and bytes.
+dataclass with its seven arrays, as solver_process.pack_outcomes sends it, and as it
+sends a step whose film no sink sends (film_every_n_steps > 1), in alternating rounds.
+Prints JSON: microseconds per step at each end, and bytes.
 Usage: python benchmarks/bench_outcome_pipe.py [--rounds 5]
 """
 
@@ -29,7 +30,9 @@ def main(argv=None):
     simulation = Simulation.from_config(load_sim_config(overrides=['elastic.enabled=false']))
     outcomes = [StepOutcome(simulation.step(float(a), 1e5, 1000.0), None, False, 0.0, '')
                 for a in range(0, 720, 5)]
-    ways = {'dataclass': (lambda o: o, lambda o: o), 'packed': (pack_outcomes, unpack_outcomes)}
+    ways = {'dataclass': (lambda o: o, lambda o: o), 'packed': (pack_outcomes, unpack_outcomes),
+            # A step whose film no sink sends (film_every_n_steps > 1): scalars and deformation.
+            'packed_without_film': (lambda o: pack_outcomes(o, [False]), unpack_outcomes)}
     times = {way: {'send_us': [], 'receive_us': []} for way in ways}
     for _ in range(args.rounds):
         for way, (pack, unpack) in ways.items():

@@ -56,10 +56,16 @@ def apply_setting(simulation, name, value):
     getattr(simulation, f'set_{name}')(value)
 
 
-def pack_outcomes(outcomes):
-    """Return a batch's StepOutcomes as the solver process sends them (pack_step_result)."""
-    return [o._replace(result=pack_step_result(o.result)) if o.result is not None else o
-            for o in outcomes]
+def pack_outcomes(outcomes, with_film=None):
+    """
+    Return a batch's StepOutcomes as the solver process sends them (pack_step_result).
+
+    with_film: per outcome, whether its film fields go (None: all). At 6000 rpm the pipe
+    carried 7200 steps a second, 20 kB each, for a film sent every 10th step.
+    """
+    films = with_film if with_film is not None else [True] * len(outcomes)
+    return [o._replace(result=pack_step_result(o.result, film)) if o.result is not None
+            else o for o, film in zip(outcomes, films)]
 
 
 def unpack_outcomes(packed):
@@ -88,7 +94,7 @@ class InlineSolver:
         self.restarts = 0
         self._batches = deque()
 
-    def submit(self, requests):
+    def submit(self, requests, with_film=None):
         """Step a batch of StepRequests, in order; collect() returns their outcomes."""
         self._batches.append([solve_request(self.simulation, r) for r in requests])
 
@@ -131,7 +137,8 @@ def _serve(config, conn):
         except (EOFError, OSError):     # the node is gone (even SIGKILLed): end too
             return
         if message[0] == 'steps':
-            conn.send(pack_outcomes([solve_request(simulation, r) for r in message[1]]))
+            conn.send(pack_outcomes([solve_request(simulation, r) for r in message[1]],
+                                    message[2]))
         elif message[0] == 'set':
             apply_setting(simulation, message[1], message[2])
         else:
@@ -175,8 +182,8 @@ class ProcessSolver:
         self.kernel_load_s = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
-        for requests in self._batches:
-            self._conn.send(('steps', requests))
+        for requests, with_film in self._batches:
+            self._conn.send(('steps', requests, with_film))
 
     def _send(self, message):
         try:
@@ -184,10 +191,15 @@ class ProcessSolver:
         except OSError:
             pass        # the process is gone: collect() finds out and restarts it
 
-    def submit(self, requests):
-        """Send a batch of StepRequests to be stepped in order."""
-        self._batches.append(requests)
-        self._send(('steps', requests))
+    def submit(self, requests, with_film=None):
+        """
+        Send a batch of StepRequests to be stepped in order.
+
+        with_film: per request, whether its outcome carries the film fields (None: all);
+        the others cross the pipe without them (pack_outcomes).
+        """
+        self._batches.append((requests, with_film))
+        self._send(('steps', requests, with_film))
 
     def ready(self, timeout_s):
         """Tell whether the oldest batch's outcomes are there, waiting up to timeout_s."""
@@ -202,7 +214,7 @@ class ProcessSolver:
         except (EOFError, OSError) as err:
             self._process.join(1.0)
             code = self._process.exitcode
-            lost = self._batches.popleft()
+            lost = self._batches.popleft()[0]
             self.restarts += 1
             self._start()
             return lost_outcomes(lost, f'the solver process ended (exit code {code}, '

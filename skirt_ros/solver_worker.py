@@ -82,8 +82,7 @@ class SolverWorker:
             requests = self.queue.get_batch(min(BATCH_MAX_STEPS, room),
                                             timeout_s=0.0 if in_flight else 0.1) if room else []
             if requests:
-                self._submit(requests)
-                in_flight.append(requests)
+                in_flight.append(self._submit(requests))
                 self.steps_in_flight += len(requests)
             # Hand on every batch that is done; with nothing new sent, wait 1 ms for one.
             wait_s = 0.0 if requests else 0.001
@@ -91,32 +90,40 @@ class SolverWorker:
                 done = in_flight[0]
                 self._collect(done)
                 in_flight.popleft()
-                self.steps_in_flight -= len(done)
+                self.steps_in_flight -= len(done[0])
                 wait_s = 0.0
         while in_flight:
             done = in_flight.popleft()
             self._collect(done)
-            self.steps_in_flight -= len(done)
+            self.steps_in_flight -= len(done[0])
 
     def solve(self, request):
         """Step the solver for one request and hand the result on (tests; not threaded)."""
-        self._submit([request])
-        self._collect([request])
+        self._collect(self._submit([request]))
 
     def _submit(self, requests):
-        self._apply_settings()
-        self.solver.submit(requests)
+        """
+        Send a batch to the solver; return it as _collect takes it: (requests, films).
 
-    def _collect(self, requests):
-        """Take the outcomes of the oldest batch submitted (requests) and hand them on."""
+        Each step's film is planned here (SinkList.plan_film), so only the steps whose
+        film goes out carry it back from a solver process.
+        """
+        self._apply_settings()
+        films = [self.sinks.plan_film() for _ in requests]
+        self.solver.submit(requests, films)
+        return requests, films
+
+    def _collect(self, batch):
+        """Take the outcomes of the oldest batch submitted (_submit's) and hand them on."""
+        requests, films = batch
         try:
             outcomes = self.solver.collect()
         except Exception as err:  # noqa: B902 e.g. a solver process that cannot restart
             outcomes = lost_outcomes(requests, f'{type(err).__name__}: {err}')
-        for request, outcome in zip(requests, outcomes):
-            self._hand_on(request, outcome)
+        for request, outcome, film in zip(requests, outcomes, films):
+            self._hand_on(request, outcome, film)
 
-    def _hand_on(self, request, outcome):
+    def _hand_on(self, request, outcome, film):
         """Count one step's outcome and give its result (and cycle summary) to the sinks."""
         self.gaps_resumed += outcome.gap_resumed
         if outcome.error:
@@ -137,6 +144,6 @@ class SolverWorker:
             self.cycle_summaries += 1
             self.periodic_residuals = (self.periodic_residuals + [
                 summary.periodic_residual])[-10:]
-        self.sinks.on_step(result, request.stamp_ns)
+        self.sinks.on_step(result, request.stamp_ns, planned=film)
         if summary is not None:
             self.sinks.on_cycle(summary, request.stamp_ns)

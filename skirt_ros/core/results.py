@@ -98,18 +98,23 @@ CYCLE_SCALAR_NAMES = tuple(f.name for f in fields(CycleSummary))
 
 _ARRAY_NAMES = FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad')
 _VALUE_NAMES = tuple(f.name for f in fields(StepResult) if f.name not in _ARRAY_NAMES)
+_ALWAYS_SENT = ('elastic_deformation_m',)
+# What a StepResult without its film carries instead: StepResult's own empty defaults.
+_NOT_SENT = {f.name: f.default_factory() for f in fields(StepResult) if f.name in _ARRAY_NAMES}
 
 
-def pack_step_result(result):
+def pack_step_result(result, with_film=True):
     """
     Return result as (values, array shapes, one float64 buffer of its arrays): pickles fast.
 
     At 1000 rpm the pipe carries 1200 steps a second; pickled as the dataclass with its
     seven arrays a step cost 77 us to send and 58 us to receive, packed 61 and 44 us
-    (benchmarks/bench_outcome_pipe.py).
+    (benchmarks/bench_outcome_pipe.py). with_film False leaves out the film fields and
+    grid coordinates (empty after unpacking) of a step whose film no sink sends; the
+    deformation stays, since the node's StepJudge reads it for every step.
     """
     d = result.__dict__
-    arrays = [d[n] for n in _ARRAY_NAMES]
+    arrays = [d[n] if with_film or n in _ALWAYS_SENT else _NOT_SENT[n] for n in _ARRAY_NAMES]
     return (tuple(d[n] for n in _VALUE_NAMES), tuple(a.shape for a in arrays),
             np.concatenate([a.ravel() for a in arrays]))
 

@@ -58,10 +58,21 @@ class SinkList(Sink):
             raise ValueError(f'film_every_n_steps = {n}: must be an integer >= 1')
         self._film_every_n_steps = n
 
-    def film_due(self, result):
-        """Count the step; True when its film fields go out (the one thinning rule)."""
+    def plan_film(self):
+        """Count a step to come; True when its film is due (the one thinning rule)."""
         due = self.steps % self._film_every_n_steps == 0
         self.steps += 1
+        return due
+
+    def film_due(self, result, planned=None):
+        """
+        Tell whether a step's film fields go out: due by the thinning and valid.
+
+        planned: plan_film's answer for this step, taken before it was solved (the node
+        plans when it sends a step to the solver process, which then leaves the film out
+        of the others); None: the step is counted now.
+        """
+        due = self.plan_film() if planned is None else planned
         valid = self.film_valid(result)   # asked for every step: a judge may count them
         if not due or result.film_thickness_m.size == 0:
             return False
@@ -69,10 +80,10 @@ class SinkList(Sink):
             self.films_withheld += 1
         return valid
 
-    def on_step(self, result, stamp_ns=None, film=None):
-        """Give one step to every sink; film None: decide by film_due."""
+    def on_step(self, result, stamp_ns=None, film=None, planned=None):
+        """Give one step to every sink; film None: decide by film_due (with planned)."""
         if film is None:
-            film = self.film_due(result)
+            film = self.film_due(result, planned)
         for sink in self.sinks:
             sink.on_step(result, stamp_ns, film)
 

@@ -59,6 +59,31 @@ def test_a_packed_step_result_unpacks_to_the_same_result():
             type(getattr(result, n)) for n in result.__dataclass_fields__]
 
 
+def without_film(result):
+    """Return a copy of a StepResult with its film fields and grid coordinates left out."""
+    return unpack_step_result(pack_step_result(result, with_film=False))
+
+
+def test_a_step_without_its_film_keeps_its_scalars_and_deformation_only():
+    # Steps whose film no sink sends cross the pipe without it (issue 15, item 3).
+    result = Simulation.from_config(CONFIG).step(0.0, 1e5, RPM)
+    result.elastic_deformation_m = np.arange(result.film_thickness_m.size,
+                                             dtype=float).reshape(result.film_thickness_m.shape)
+    full, bare = pack_step_result(result), pack_step_result(result, with_film=False)
+    assert bare[2].size == result.elastic_deformation_m.size     # the deformation alone
+    assert full[2].size == sum(getattr(result, n).size for n in FIELD_ARRAY_NAMES) + \
+        result.axial_position_m.size + result.theta_rad.size
+    back = without_film(result)
+    empty = StepResult()
+    for name in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad'):
+        expected = result if name == 'elastic_deformation_m' else empty
+        assert np.array_equal(getattr(back, name), getattr(expected, name)), name
+    back.film_thickness_m = result.film_thickness_m    # the rest is the step itself
+    for name in FIELD_ARRAY_NAMES[1:-1] + ('axial_position_m', 'theta_rad'):
+        setattr(back, name, getattr(result, name))
+    assert same_result(result, back)
+
+
 @pytest.fixture(scope='module')
 def process_solver():
     solver = ProcessSolver(CONFIG)
@@ -90,6 +115,24 @@ def test_the_process_steps_bit_for_bit_as_the_thread_does(process_solver):
                  if a.summary is not None or b.summary is not None]
     assert len(summaries) >= 1                                     # a cycle closed at 143
     assert all(same_result(a, b) for a, b in summaries)
+
+
+def test_the_process_sends_the_film_of_the_steps_asked_for_only():
+    # The node asks for every 3rd film: those outcomes equal the thread's; the others
+    # are the thread's without their film fields (and empty coordinates).
+    batch = requests(0, 30)
+    films = [k % 3 == 0 for k in range(30)]
+    inline = InlineSolver(Simulation.from_config(CONFIG))
+    inline.submit(batch, films)
+    fresh = ProcessSolver(CONFIG)
+    try:
+        fresh.submit(batch, films)
+        got = fresh.collect()
+    finally:
+        fresh.close()
+    for film, a, b in zip(films, inline.collect(), got):
+        assert same_result(a.result if film else without_film(a.result), b.result)
+        assert (b.result.film_thickness_m.size > 0) == film
 
 
 def test_a_killed_process_is_replaced_and_only_its_batch_is_lost(process_solver):

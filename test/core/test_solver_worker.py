@@ -144,3 +144,27 @@ def test_a_step_on_the_last_good_pressure_is_flagged(source, stale):
     (_, result), = out['results']
     assert result.pressure_stale is stale
     assert worker.steps_pressure_stale == int(stale)
+
+
+class FilmRecorder(Sink):
+    """Keeps (crank angle, film) of every step handed on."""
+
+    def __init__(self):
+        self.films = []
+
+    def on_step(self, result, stamp_ns=None, film=True):
+        self.films.append((result.crank_angle_deg, film))
+
+
+def test_films_follow_the_steps_sent_and_a_lost_step_does_not_shift_them():
+    # The worker plans each step's film as it sends the step (SinkList.plan_film), so a
+    # solver process returns only those films: every 4th step sent, step 5 lost on the way.
+    recorder, errors = FilmRecorder(), []
+    sinks = SinkList([recorder], film_every_n_steps=4)
+    worker = SolverWorker(InlineSolver(Simulation(CONFIG)), StepQueue(10, 144), sinks,
+                          errors.append)
+    for k in range(20):
+        worker.solve(request(k, pressure_pa=float('nan') if k == 5 else 1e5))
+    assert len(errors) == 1 and 'step at 25 deg' in errors[0]
+    assert recorder.films == [(5.0 * k, k % 4 == 0) for k in range(20) if k != 5]
+    assert sinks.steps == 20
