@@ -43,7 +43,7 @@ LandWork = namedtuple('LandWork', [
     'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'dp', 'gt', 'bb'])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def land_work(n_s, n_c, n_x):
     """Scratch for land solves on n_s x n_c nodes per land with n_x unknown films."""
     n = (n_s - 2) * n_c
@@ -65,7 +65,7 @@ _W4, _W5, _W6, _W7 = (0,) * 4, (0,) * 5, (0,) * 6, (0,) * 7
 _W9, _W11, _W15, _W19 = (0,) * 9, (0,) * 11, (0,) * 15, (0,) * 19
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _factor(ab, bw):
     """_band_factor with the bandwidth as a compile-time constant where one is compiled."""
     if bw == 7:
@@ -87,7 +87,7 @@ def _factor(ab, bw):
     return _band_factor(ab, np.zeros(bw))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _solve(ab, bw, b):
     """_band_solve with the bandwidth as a compile-time constant where one is compiled."""
     if bw == 7:
@@ -110,7 +110,7 @@ def _solve(ab, bw, b):
         _band_solve(ab, np.zeros(bw), b)
 
 
-@njit(cache=True, fastmath=True, nogil=True)
+@njit(cache=True, fastmath=True, nogil=True, error_model='numpy')
 def _band_factor(ab, width):
     """
     LU of a band matrix in place, no pivoting; ab[m, k] holds A[m, m + k - bw].
@@ -152,7 +152,7 @@ def _band_factor(ab, width):
     return True
 
 
-@njit(cache=True, fastmath=True, nogil=True)
+@njit(cache=True, fastmath=True, nogil=True, error_model='numpy')
 def _band_solve(ab, width, b):
     """
     Solve L U x = b in place with the factors of _band_factor.
@@ -193,7 +193,7 @@ def _band_solve(ab, width, b):
 BLOCK_MIN_RHS = 4
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _solve_block(ab, bw, bb, column):
     """
     Solve for every column of bb (n, n_rhs) in place; column: scratch of length n.
@@ -226,7 +226,7 @@ def _solve_block(ab, bw, bb, column):
         _band_solve_block(ab, np.zeros(bw), bb)
 
 
-@njit(cache=True, fastmath=True, nogil=True)
+@njit(cache=True, fastmath=True, nogil=True, error_model='numpy')
 def _band_solve_block(ab, width, bb):
     """
     Solve L U X = B in place for every column of bb (n, n_rhs), factors of _band_factor.
@@ -267,7 +267,7 @@ def _band_solve_block(ab, width, bb):
                 x[dst + uint64(r)] -= u_id * x[src + uint64(r)]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _fields(z, active, cav, p_scale, p_out, theta_out):
     """Gauge pressure and fill of a land from the set's unknowns z."""
     n_s, n_c = active.shape
@@ -277,7 +277,7 @@ def _fields(z, active, cav, p_scale, p_out, theta_out):
             theta_out[i, j] = z[i, j] if cav[i, j] else 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _update_set(free, cav, p, theta, seen, n_seen):
     """
     Switch the nodes that violate p >= 0 or theta <= 1 (block pivot); return the count.
@@ -340,7 +340,7 @@ def _update_set(free, cav, p, theta, seen, n_seen):
     return count, seen
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, guess,
                 guess_z, guess_scale, guess_cav, dx, z_out, solved_cav, work, flow):
     """
@@ -462,7 +462,7 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     return OK, p_scale, n_factor
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0, j1,
                     hh, flow):
     """
@@ -504,7 +504,7 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved,
                 bb[dst + uk] = b_k
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _spread_block(bb, z_out, dp, active, p_scale, j0, j1):
     """Films' solutions bb (n, n_x) flat onto z_out[1:] (0 at imposed nodes) and dp."""
     n_x, n_s, n_c = dp.shape
@@ -522,7 +522,7 @@ def _spread_block(bb, z_out, dp, active, p_scale, j0, j1):
                     dp[k, i, j] = bb[src + uint64(k)] * p_scale
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _scatter(x, z, j0, j1):
     """Spread the free-node unknowns x onto the land's node array z (0 at imposed nodes)."""
     n_s = z.shape[0]
@@ -533,7 +533,7 @@ def _scatter(x, z, j0, j1):
             z[i, j] = x[(i - 1) * nf_c + j - j0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, storage_per_s, u, p_scale, active, cav,
               w_s, w_c, j0, j1):
     """
@@ -594,7 +594,7 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, storage_per_s, u, p_sca
             rhs[m] = b
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c, cav,
                  use_guess, guess_z, guess_scale, guess_cav, dx, work, flow):
     """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h and mu."""

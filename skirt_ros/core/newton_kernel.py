@@ -65,7 +65,7 @@ SOLVED = 0
 HELD = 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def friction(p, theta, h, p_c, mu_pa_s, u_liner, contact_shear, tan_conrod, skirt):
     """(F_f, F_f tan(phi), M_f, film part, contact part) of the shear on the skirt [N, N m]."""
     f_h, f_c, m_f = shear_sums(p, theta, h, p_c, mu_pa_s, u_liner, contact_shear,
@@ -74,7 +74,7 @@ def friction(p, theta, h, p_c, mu_pa_s, u_liner, contact_shear, tan_conrod, skir
     return np.array([f_f, f_f * tan_conrod, m_f, f_h, f_c])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _loads(p, p_c, case, skirt):
     """Lateral force, moment and modal forces of the normal pressure p + p_c."""
     force, moment = pressure_loads(p, p_c, skirt.w_force, skirt.w_moment)
@@ -85,14 +85,14 @@ def _loads(p, p_c, case, skirt):
     return force, moment, modal
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def modal_weights(modes, node_area_m2):
     """Mode shapes times node areas (n_modes, nodes): V^T F = weights @ pressure."""
     n_modes = modes.shape[0]
     return (modes * node_area_m2).reshape(n_modes, -1)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _residual(x, force, moment, modal, fric, case):
     """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
     res = case.mass_term @ x - case.inertia
@@ -103,7 +103,7 @@ def _residual(x, force, moment, modal, fric, case):
     return res
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def viscosity_pa_s(h, case):
     """Return the oil's viscosity at each node of film h (rheology.film_viscosity) [Pa s]."""
     mu = np.empty(h.shape)
@@ -112,13 +112,13 @@ def viscosity_pa_s(h, case):
     return mu
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _contact(h, skirt):
     return contact_pressure(h, skirt.contact_kind, skirt.contact_params, skirt.contact_ln_x,
                             skirt.contact_ln_delta)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
     """
     d(force, moment, modal forces)/d x_j of the pressure loads: film part dp_j, contact g_j.
@@ -159,7 +159,7 @@ def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
     return weights @ films
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     dh_dx = case.dh_dx
@@ -194,7 +194,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
                  scales, solved)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _newton_step(jac, rhs):
     """
     Solve for the Newton step: partial-pivot elimination, least squares if singular.
@@ -237,7 +237,7 @@ def _newton_step(jac, rhs):
     return np.linalg.lstsq(jac, rhs, rcond=1e-12)[0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _limited(delta, state, case, settings):
     """
     Scale a step so no film node changes by more than trust_ratio of its gap (trust region).
@@ -250,7 +250,7 @@ def _limited(delta, state, case, settings):
     return delta if ratio <= limit else delta * (limit / ratio)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _toward_hold(start, hold, case, settings):
     """
     Pull a start toward the hold point until no node's film closes by more than trust_ratio.
@@ -280,7 +280,7 @@ def _toward_hold(start, hold, case, settings):
     return hold + t * (start - hold)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _norm(residual, skirt):
     """Size of a residual in N: force, moment over the skirt length, modal forces."""
     total = 0.0
@@ -290,7 +290,7 @@ def _norm(residual, skirt):
     return np.sqrt(total)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _settled(delta, case, settings):
     """Tell whether a Newton step moves e (and the deformation) by less than the tolerance."""
     tol = settings.eccentricity_tolerance_m
@@ -302,7 +302,7 @@ def _settled(delta, case, settings):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _predicted(state, x, case, skirt, settings):
     """Fields at x by superposition from state; ok = False if a node would switch."""
     h = film_m(case.h_base_m, x, case.dh_dx)
@@ -358,7 +358,7 @@ def _predicted(state, x, case, skirt, settings):
                  state.z, state.scales, state.solved)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _converged(x, state, case, skirt, settings, sets, counters, work):
     """Damped Newton with exact land solves until the unknowns settle."""
     it = 0
@@ -391,7 +391,7 @@ def _converged(x, state, case, skirt, settings, sets, counters, work):
     return x, state, it, False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def _field_guess(x, p_guess, theta_guess, sets, template):
     """Return a state whose superposition data reproduce given fields (a set guess)."""
     n_lands, n_s, n_c = sets.shape
@@ -406,7 +406,7 @@ def _field_guess(x, p_guess, theta_guess, sets, template):
                  template.jacobian, z, np.ones(n_lands), sets.copy())
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def blank_state(shape, n_x, n_modes, n_lands):
     """Return a State of no solve (no pressure, full film): a sub-step's start and template."""
     n_s, n_all = shape
@@ -417,7 +417,7 @@ def blank_state(shape, n_x, n_modes, n_lands):
                  np.ones(n_lands), np.zeros((n_lands, n_s, n_c), dtype=np.bool_))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def solve_substep(starts, i_last, case, skirt, settings, sets, counters, p_guess, theta_guess,
                   use_field_guess, work, none):
     """

@@ -9,7 +9,7 @@ from numba import njit
 import numpy as np
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def all_finite(a):
     """np.all(np.isfinite(a)) without its temporary array (the stepper asks per trial)."""
     for v in a.flat:
@@ -18,7 +18,7 @@ def all_finite(a):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def all_positive(a):
     """np.all(a > 0.0) without its temporary array."""
     for v in a.flat:
@@ -27,7 +27,7 @@ def all_positive(a):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def film_m(h_base, x, g):
     """Film h = h_base + sum_j x_j g_j [m]."""
     h = h_base.copy()
@@ -40,7 +40,7 @@ def film_m(h_base, x, g):
     return h
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def film_change_ratio(delta, g, h):
     """
     Largest |sum_j delta_j g_j| / h over the nodes: the relative film change of a step.
@@ -62,7 +62,7 @@ def film_change_ratio(delta, g, h):
     return ratio
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def pressure_loads(p, p_c, w_force, w_moment):
     """Lateral force [N] and moment [N m] of the normal pressure p + p_c on the skirt."""
     force, moment = 0.0, 0.0
@@ -75,7 +75,7 @@ def pressure_loads(p, p_c, w_force, w_moment):
     return force, moment
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def load_derivatives(dp, dpc_dh, g, w_force, w_moment):
     """d(force, moment)/d x_j of the pressure loads: film part dp_j plus contact dP_c/dh g_j."""
     n_x = g.shape[0]
@@ -106,7 +106,7 @@ def load_derivatives(dp, dpc_dh, g, w_force, w_moment):
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def shear_sums(p, theta, h, p_c, mu_pa_s, u_liner, contact_shear_per_pa, wf_force, wf_moment,
                dy):
     """
@@ -137,7 +137,7 @@ def shear_sums(p, theta, h, p_c, mu_pa_s, u_liner, contact_shear_per_pa, wf_forc
     return f_h, f_c, m_f
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def field_summary(h, p, p_c, theta, node_area_m2):
     """
     One pass over a step's fields for its scalar results.
