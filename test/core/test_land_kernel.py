@@ -170,3 +170,15 @@ def test_kernel_equals_python_path_with_elastic_films():
     for k in range(g.shape[0]):
         np.testing.assert_allclose(dp[k], dp_ref[k], rtol=0,
                                    atol=1e-9 * np.max(np.abs(dp_ref[k])))
+
+
+@pytest.mark.parametrize('mu', [0.0, np.inf, np.nan])
+def test_a_degenerate_viscosity_gives_a_status_not_an_exception(mu):
+    # The kernels use numba's numpy error model (no zero-division check per division):
+    # no viscosity gives infinite conductances, which the LU's pivot check turns into
+    # SINGULAR; the stepper then counts a failed start instead of catching an exception.
+    sim, h, g, r_hist, _, u, s, a0 = _case(7.5, (0.7, -0.5))
+    n_lands = len(sim.lands)
+    cav = np.zeros((n_lands, h.shape[0], h.shape[1] // n_lands), dtype=bool)
+    status, p, _, _, _ = _kernel_lands(sim, h, g, r_hist, mu, u, s, a0, cav)
+    assert status == land_kernel.SINGULAR and p is None
