@@ -7,8 +7,8 @@ The start of each such step (the rates extrapolated linearly, as the stepper doe
 and three other predictors are compared with the eccentricities the step converged
 to, in units of solver.eccentricity_tolerance. With --why-superposition N, N steps
 are run again without compiling the kernels (NUMBA_DISABLE_JIT, about 1.5 s a step)
-to tell why the first superposition step failed: a node would switch, or the next
-Newton step was above the tolerance.
+to tell why the first superposition step failed (a node would switch, or the next
+Newton step was above the tolerance) and how many LUs each land solve took.
 Usage: python benchmarks/newton_work.py [--rpm 6000] [--why-superposition 80] [key=value ...]
 """
 
@@ -120,10 +120,28 @@ def why_superposition(args):
         found.append((bool(out.ok), float(size / settings.eccentricity_tolerance_m)))
         return out
     newton_kernel._predicted = classify
+    from skirt_ros.core import land_kernel
+    solve_land = land_kernel._solve_land
+    lands = {'first': [], 'newton': []}
+
+    def count(*a):
+        cav, guess, dx, solved = a[7], a[8], a[12], a[14]
+        before = cav.copy()
+        out = solve_land(*a)
+        kind = 'first' if guess and not np.any(dx != 0.0) else 'newton'
+        lands[kind].append((out[2], int(np.sum(solved != before))))
+        return out
+    land_kernel._solve_land = count
     for phi, p in inputs[:args.why_superposition]:
         sim.step(phi, p, args.rpm)
     kept = [size for ok, size in found if ok]
-    return {'superposition_steps_tried': len(found),
+    per_land = {kind: {
+        'land_solves': len(v), 'lus_mean': round(float(np.mean([n for n, _ in v])), 2),
+        'one_lu': sum(n == 1 for n, _ in v),
+        'nodes_switched_mean': round(float(np.mean([m for _, m in v])), 1)}
+        for kind, v in lands.items() if v}
+    return {'lus_per_land_solve (first: a sub-step start; newton: a later trial)': per_land,
+            'superposition_steps_tried': len(found),
             'a_node_would_switch': sum(not ok for ok, _ in found),
             'sets_kept': len(kept),
             'sets_kept_and_next_step_within_tolerance': int(sum(s <= 1.0 for s in kept)),
