@@ -253,14 +253,17 @@ def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     listener = rclpy.create_node('replay_state_listener', context=ros_context)
     states = []
-    listener.create_subscription(SkirtState, '/skirt/state', states.append,
-                                 QoSProfile(depth=1000))
+    state_sub = listener.create_subscription(SkirtState, '/skirt/state', states.append,
+                                             QoSProfile(depth=1000))
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(listener)
     try:
+        # The node's state writer must reach this reader before the first step, or that
+        # state is lost (CI, session 12: 25 of 26); the replay waits for the node's inputs.
         deadline = time.monotonic() + 30
-        while listener.count_subscribers(offline.CRANK_TOPIC) == 0 and \
-                time.monotonic() < deadline:
+        while not (state_sub.get_publisher_count()
+                   and listener.count_subscribers(offline.CRANK_TOPIC)):
+            assert time.monotonic() < deadline and node.poll() is None
             executor.spin_once(timeout_sec=0.05)
         # 125 deg at 1000 rpm is 21 ms; at --rate 0.02 it takes 1 s, one step per 42 ms.
         player = replay(inputs, '--rate', '0.02')
@@ -276,7 +279,10 @@ def test_replay_into_the_node_reproduces_the_offline_run(tmp_path, ros_context):
             node.kill()
         executor.shutdown()
         listener.destroy_node()
-    assert len(states) == len(expected)
+    got_angles = [(m.cycle, m.crank_angle_deg) for m in states]
+    missing = [(r.cycle, r.crank_angle_deg) for r in expected
+               if (r.cycle, r.crank_angle_deg) not in got_angles]
+    assert len(states) == len(expected), f'missing states (cycle, deg): {missing}'
     for msg, result in zip(states, expected):
         got = messages.state_msg_to_dict(msg)
         want = messages.state_msg_to_dict(messages.step_to_state_msg(result, msg.header.stamp))
