@@ -16,6 +16,9 @@ DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS)
 NS_PER_S = 1_000_000_000
 DEFAULT_CLOCK_HZ = 100.0
 _SLEEP_SLICE_S = 0.05
+# The writers stay this long after the last message: destroyed at once, they lost the
+# log's last samples to the node about one replay in six (the inputs are best effort).
+LINGER_S = 0.5
 _UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'     # rmw's name of an endpoint whose node is not known yet
 
 
@@ -306,6 +309,7 @@ def run(args):
         time.sleep(args.delay)
         n = replayer.run()
         node.get_logger().info(f'published {n} messages from {args.log}')
+        time.sleep(LINGER_S)
         return 0
     except (ValueError, mcap_read.McapReadError) as exc:
         print(f'skirt replay: {exc}', file=sys.stderr)
