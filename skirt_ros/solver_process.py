@@ -95,7 +95,11 @@ class InlineSolver:
         self._batches = deque()
 
     def submit(self, requests, with_film=None):
-        """Step a batch of StepRequests, in order; collect() returns their outcomes."""
+        """
+        Step a batch of StepRequests, in order; collect() returns their outcomes.
+
+        with_film is ProcessSolver's; here no pipe is crossed, so every result keeps it.
+        """
         self._batches.append([solve_request(self.simulation, r) for r in requests])
 
     def ready(self, timeout_s):

@@ -18,10 +18,8 @@ import numpy as np
 from skirt_ros.core.contact import contact_pressure
 from skirt_ros.core.land_kernel import _solve_lands, OK
 from skirt_ros.core.rheology import film_viscosity
-from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ratio
-from skirt_ros.core.step_kernels import film_m
-from skirt_ros.core.step_kernels import load_derivatives
-from skirt_ros.core.step_kernels import pressure_loads, shear_sums
+from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ratio, film_m
+from skirt_ros.core.step_kernels import load_derivatives, pressure_loads, shear_sums
 
 # What one sub-step gives the Newton: the film h = h_base_m + sum_j x_j dh_dx[j] per
 # unit of each unknown x_j, the BDF history (r_hist_m; bdf_coefficient: BDF2's leading
