@@ -74,13 +74,13 @@ def test_a_step_without_its_film_keeps_its_scalars_and_deformation_only():
     assert full[2].size == sum(getattr(result, n).size for n in FIELD_ARRAY_NAMES) + \
         result.axial_position_m.size + result.theta_rad.size
     back = without_film(result)
+    assert np.array_equal(back.elastic_deformation_m, result.elastic_deformation_m)
+    left_out = [n for n in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad')
+                if n != 'elastic_deformation_m']
     empty = StepResult()
-    for name in FIELD_ARRAY_NAMES + ('axial_position_m', 'theta_rad'):
-        expected = result if name == 'elastic_deformation_m' else empty
-        assert np.array_equal(getattr(back, name), getattr(expected, name)), name
-    back.film_thickness_m = result.film_thickness_m    # the rest is the step itself
-    for name in FIELD_ARRAY_NAMES[1:-1] + ('axial_position_m', 'theta_rad'):
-        setattr(back, name, getattr(result, name))
+    for name in left_out:
+        assert np.array_equal(getattr(back, name), getattr(empty, name)), name
+        setattr(back, name, getattr(result, name))     # the rest is the step itself
     assert same_result(result, back)
 
 
