@@ -2,8 +2,8 @@
 Elastic basis study: cycle figures, deformation error against the dense compliance, cost.
 
 Runs the default case (elastic skirt) to periodic with each basis given and
-compares it with the reference, today's coupling (the eigenmodes of the dense
-compliance within elastic.modal_error). A basis is `eigen:R` (the R leading
+compares it with the reference, the eigenmodes of the dense compliance within
+elastic.modal_error. A basis is `eigen:R` (the R leading
 eigenpairs of C) or `loads:R` (the Galerkin compliance of the R leading
 C-weighted POD modes of the reference's cycle loads, LowRankCompliance.from_loads).
 For every step of each run's last cycle it measures the deformation error of
@@ -76,7 +76,9 @@ def main():
                         help='train the loads basis on the cycles at these speeds together '
                         '(as elastic.load_basis_speeds_rpm does)')
     args = parser.parse_args()
-    overrides = list(args.set)
+    # Every run here sets its own compliance: the Simulations are built on the eigenmodes,
+    # so that none trains the configured load basis first.
+    overrides = ['elastic.load_modes=0'] + list(args.set)
     config = load_sim_config(None, overrides)
     out = {'command': 'python benchmarks/elastic_basis.py ' + shlex.join(sys.argv[1:]),
            'load_average': os.getloadavg(), 'modal_error_reference': config.elastic.modal_error}

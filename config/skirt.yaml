@@ -99,8 +99,9 @@ skirt_solver:
       rank: 0                       # 0 = dense compliance
       cache_dir: ""
       modal_error: 1.0e-2           # eigenmodes kept: 2-norm error bound (docs/ELASTIC.md)
-      load_modes: 0                 # 0 = eigenmodes; N = N POD load modes (docs/ELASTIC.md)
-      load_basis_speeds_rpm: []     # speeds that train the load modes ([] = engine.speed_rpm)
+      load_modes: 16                # N POD load modes; 0 = eigenmodes (docs/ELASTIC.md)
+      load_basis_speeds_rpm: [1000.0, 3000.0, 6000.0]   # speeds that train the load modes
+      load_basis_case: reference    # train on this design at the reference oil and load
 virtual_engine:
   ros__parameters:
     resolution_deg: 1.0

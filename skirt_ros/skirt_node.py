@@ -38,7 +38,6 @@ from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
-from skirt_ros.core.elastic.load_basis import describe_skirt
 from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
@@ -117,7 +116,10 @@ class SkirtSolverNode(Node):
         self.get_logger().info(
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
-            f'oil {self.config.oil.name}, {describe_skirt(self.config)}')
+            f'oil {self.config.oil.name}, {self.worker.solver.skirt_description}')
+        if self.worker.solver.basis_failure:
+            self.get_logger().warning(f'{self.worker.solver.basis_failure}; the step uses the '
+                                      'eigenmodes of the compliance instead (slower)')
         self._publish_status(node_status.READY)
 
     def _start_solver(self, own_process):

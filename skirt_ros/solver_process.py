@@ -91,6 +91,8 @@ class InlineSolver:
     def __init__(self, simulation):
         """Step this Simulation."""
         self.simulation = simulation
+        self.skirt_description = simulation.skirt_description
+        self.basis_failure = simulation.basis_failure
         self.restarts = 0
         self._batches = deque()
 
@@ -134,7 +136,8 @@ def _serve(config, conn):
     except Exception as err:  # noqa: B902 reported to the node, which refuses to start
         conn.send(('failed', f'{type(err).__name__}: {err}'))
         return
-    conn.send(('ready', kernel_load_s))
+    conn.send(('ready', (kernel_load_s, simulation.skirt_description,
+                         simulation.basis_failure)))
     while True:
         try:
             message = conn.recv()
@@ -165,6 +168,8 @@ class ProcessSolver:
         self.config = config
         self.restarts = 0
         self.kernel_load_s = 0.0
+        self.skirt_description = ''     # the skirt model the process steps, for logs
+        self.basis_failure = ''         # why it steps without the load basis ('' if not)
         self._settings = {}
         self._batches = deque()
         self._context = multiprocessing.get_context('spawn')
@@ -183,7 +188,7 @@ class ProcessSolver:
         if kind != 'ready':
             self._process.join(1.0)
             raise SolverProcessError(f'the solver process did not start: {info}')
-        self.kernel_load_s = info
+        self.kernel_load_s, self.skirt_description, self.basis_failure = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
         for requests, with_film in self._batches:

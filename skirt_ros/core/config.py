@@ -236,13 +236,17 @@ PARAMETERS = (
        'eigenmodes of a dense compliance kept in the step: the fewest with '
        'lambda_(r+1) <= modal_error lambda_1 (the 2-norm error bound, docs/ELASTIC.md)',
        high_inclusive=False),
-    _p('elastic.load_modes', 0, int, 0, 10000, '',
-       'elastic unknowns of the step: 0 = the eigenmodes of modal_error; N > 0 = the N '
-       'leading POD modes of the loads of one periodic cycle run with the eigenmodes '
-       '(Galerkin compliance, docs/ELASTIC.md; experimental)', low_inclusive=True),
-    _p('elastic.load_basis_speeds_rpm', [], list, 0.0, 20000.0, 'rpm',
-       'engine speeds whose periodic cycles train the load basis together, e.g. the speed '
-       'range of a bench for the live node ([] = engine.speed_rpm alone)'),
+    _p('elastic.load_modes', 16, int, 0, 10000, '',
+       'elastic unknowns of the step: N > 0 = the N leading POD modes of the loads of '
+       'periodic cycles run with the eigenmodes (Galerkin compliance, docs/ELASTIC.md); '
+       '0 = the eigenmodes of modal_error', low_inclusive=True),
+    _p('elastic.load_basis_speeds_rpm', [1000.0, 3000.0, 6000.0], list, 0.0, 20000.0, 'rpm',
+       'engine speeds whose periodic cycles train the load basis together, the speed range '
+       "of a bench ([] = the training case's engine.speed_rpm alone)"),
+    Parameter('elastic.load_basis_case', 'reference', str, choices=('reference', 'configured'),
+              description='the case the load basis is trained on: reference = this design '
+              "under the defaults' oil, liner temperatures, cylinder pressure and C_f (one "
+              'basis for every operating point of a design); configured = this configuration'),
 )
 
 PARAMETER_BY_KEY = {p.key: p for p in PARAMETERS}
@@ -517,6 +521,7 @@ class ElasticConfig:
     modal_error: float
     load_modes: int
     load_basis_speeds_rpm: tuple
+    load_basis_case: str
 
 
 def resolve_oil(values, oils=None):

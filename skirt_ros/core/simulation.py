@@ -15,6 +15,7 @@ conductance are then updated and the step repeated until nothing changes
 """
 
 from collections import namedtuple
+import logging
 import math
 import time
 
@@ -72,6 +73,7 @@ class Simulation:
         self.w_force, self.w_moment = dynamics.film_load_weights(g, pis)
         self.wf_force, self.wf_moment = dynamics.friction_load_weights(g, eng)
         self.compliance = compliance if compliance is not None else RigidCompliance()
+        self.basis_failure = ''     # why from_config stepped without the load basis
         self._land_area_m2 = g.land_area_m2
         # Film of the centred rigid skirt: clearance plus barrel profile.
         self._h_rigid_m = np.ascontiguousarray(
@@ -136,6 +138,7 @@ class Simulation:
         study, so that they all solve the same model (elastic skirt or rigid).
         """
         from skirt_ros.core.elastic import make_compliance
+        from skirt_ros.core.elastic.load_basis import load_basis, TrainingFailed
         sim = cls(config)
         el = config.elastic
         sim.compliance = make_compliance(
@@ -144,9 +147,21 @@ class Simulation:
             matrix_path=el.matrix_path, rank=el.rank, cache_dir=el.cache_dir,
             pin_to_skirt_top_m=config.piston.pin_to_skirt_top_m)
         if el.enabled and el.load_modes > 0:
-            from skirt_ros.core.elastic.load_basis import load_basis
-            sim.compliance = load_basis(config, sim.compliance, cls)
+            try:
+                sim.compliance = load_basis(config, sim.compliance, cls)
+            except TrainingFailed as err:
+                # The eigenmodes are the model the basis approximates: step with them,
+                # and say so (skirt_description, the log) rather than refuse the design.
+                sim.basis_failure = str(err)
+                logging.getLogger('skirt_ros').warning(
+                    '%s; stepping with the eigenmodes instead', err)
         return sim
+
+    @property
+    def skirt_description(self):
+        """One line for logs: the skirt model this Simulation steps (load_basis.describe_skirt)."""
+        from skirt_ros.core.elastic.load_basis import describe_skirt
+        return describe_skirt(self.config, self.basis_failure)
 
     # ----------------------------------------------------------------- run-time settings
     def set_oil(self, oil):

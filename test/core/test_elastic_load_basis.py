@@ -1,18 +1,18 @@
-"""The load basis (elastic.load_modes): trained once per case, cached, exact on its loads."""
+"""The load basis (elastic.load_modes): trained once per design, cached, exact on its loads."""
 
 import numpy as np
 import pytest
 
 from skirt_ros.core.config import ConfigError, SimConfig
-from skirt_ros.core.elastic.load_basis import cycle_loads_n, LOAD_BASIS_PREFIX
+from skirt_ros.core.elastic.load_basis import cycle_loads_n, LOAD_BASIS_PREFIX, training_config
 from skirt_ros.core.elastic.operators import LowRankCompliance
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.runner import run_cycles
 from skirt_ros.core.simulation import Simulation
 
-# A coarse case, so that the training run to periodic takes seconds.
+# A coarse case, so that the training run to periodic takes seconds (one speed).
 FLAT = {'grid.n_axial': 10, 'grid.n_circumferential': 4, 'solver.step_deg': 10.0,
-        'solver.firing_window_deg': []}
+        'solver.firing_window_deg': [], 'elastic.load_basis_speeds_rpm': []}
 
 
 def test_load_basis_is_trained_cached_and_bounded_on_the_cycle_it_carries(tmp_path):
@@ -41,9 +41,12 @@ def test_load_basis_is_trained_cached_and_bounded_on_the_cycle_it_carries(tmp_pa
 
 
 def test_more_load_modes_than_steps_in_the_training_cycle_are_refused():
+    one = {'elastic.load_basis_speeds_rpm': []}
     with pytest.raises(ConfigError, match=r'elastic.load_modes = 145: must be in \[0, 144\]'):
-        SimConfig.from_flat({'elastic.load_modes': 145})
-    assert SimConfig.from_flat({'elastic.load_modes': 144}).elastic.load_modes == 144
+        SimConfig.from_flat({**one, 'elastic.load_modes': 145})
+    assert SimConfig.from_flat({**one, 'elastic.load_modes': 144}).elastic.load_modes == 144
+    # the defaults train on three speeds: three cycles of samples
+    assert SimConfig.from_flat({'elastic.load_modes': 432}).elastic.load_modes == 432
     # two training speeds: two cycles of samples
     two = {'elastic.load_basis_speeds_rpm': [1000.0, 3000.0]}
     assert SimConfig.from_flat({**two, 'elastic.load_modes': 288}).elastic.load_modes == 288
@@ -92,11 +95,96 @@ def test_a_basis_trained_over_speeds_carries_each_speed_better_than_one_trained_
 def test_the_node_log_names_the_skirt_model_and_its_basis():
     from skirt_ros.core.elastic.load_basis import describe_skirt
     assert describe_skirt(SimConfig.from_flat({'elastic.enabled': False})) == 'rigid skirt'
-    assert describe_skirt(SimConfig.from_flat({})) == (
+    assert describe_skirt(SimConfig.from_flat({'elastic.load_modes': 0})) == (
         'elastic skirt, the eigenmodes of its compliance within elastic.modal_error 0.01 '
         '(2-norm bound)')
-    assert describe_skirt(SimConfig.from_flat({'elastic.load_modes': 10})) == \
-        'elastic skirt, 10 load modes trained at 1000 rpm'
-    pooled = {'elastic.load_modes': 10, 'elastic.load_basis_speeds_rpm': [1000, 3000, 6000]}
-    assert describe_skirt(SimConfig.from_flat(pooled)) == \
-        'elastic skirt, 10 load modes trained at 1000, 3000, 6000 rpm'
+    assert describe_skirt(SimConfig.from_flat({})) == \
+        'elastic skirt, 16 load modes trained on the reference case at 1000, 3000, 6000 rpm'
+    own = {'elastic.load_modes': 10, 'elastic.load_basis_speeds_rpm': [],
+           'elastic.load_basis_case': 'configured', 'engine.speed_rpm': 2500.0}
+    assert describe_skirt(SimConfig.from_flat(own)) == \
+        'elastic skirt, 10 load modes trained on the configured case at 2500 rpm'
+    # the reference case runs at the defaults' speed, whatever the configured one
+    assert describe_skirt(SimConfig.from_flat({**own, 'elastic.load_basis_case': 'reference'})) \
+        == 'elastic skirt, 10 load modes trained on the reference case at 1000 rpm'
+
+
+# Operating conditions of a bench run, away from the defaults, and one design change.
+OPERATING = {'oil.name': 'SAE-50', 'engine.speed_rpm': 4200.0,
+             'pressure_model.heat_release_j': 700.0, 'thermal.liner_temperature_tdc_c': 150.0,
+             'contact.boundary_friction_coefficient': 0.05}
+
+
+def test_the_reference_case_keeps_the_design_and_takes_the_reference_operating_point():
+    design = {'piston.profile.rise_m': 15e-6, 'grid.n_axial': 20, 'elastic.load_modes': 12}
+    cfg = SimConfig.from_flat({**design, **OPERATING})
+    reference = SimConfig.from_flat(design)
+    assert training_config(cfg) == reference
+    assert training_config(cfg).oil.name == 'SAE-30'
+    configured = cfg.updated({'elastic.load_basis_case': 'configured'})
+    assert training_config(configured) is configured
+
+
+def test_one_basis_serves_every_operating_point_of_a_design_and_a_new_design_trains_its_own(
+        tmp_path):
+    base = {**FLAT, 'elastic.load_modes': 6, 'elastic.cache_dir': str(tmp_path)}
+    first = Simulation.from_config(SimConfig.from_flat(base)).compliance
+    other = Simulation.from_config(SimConfig.from_flat({**base, **OPERATING})).compliance
+    assert len(list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))) == 1
+    np.testing.assert_array_equal(other.eigenvectors, first.eigenvectors)
+    np.testing.assert_array_equal(other.eigenvalues_m_per_n, first.eigenvalues_m_per_n)
+    # another profile is another design: its own training run and cache entry
+    reprofiled = {**base, 'piston.profile.rise_m': 10e-6}
+    new = Simulation.from_config(SimConfig.from_flat(reprofiled)).compliance
+    assert len(list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))) == 2
+    assert np.abs(new.eigenvectors - first.eigenvectors).max() > 1e-3
+    # trained on the configured case, the operating point is part of the key
+    own = {**base, **OPERATING, 'elastic.load_basis_case': 'configured'}
+    Simulation.from_config(SimConfig.from_flat(own))
+    assert len(list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))) == 3
+
+
+def test_the_reference_basis_carries_an_operating_point_it_was_not_trained_on(tmp_path):
+    # One basis per design is trained at the reference oil and load only. On another oil,
+    # speed, load and liner temperature (loads of a run with the eigenmodes, neutral to
+    # both bases) its deformation error against the dense C must be about that of a
+    # basis trained on that very operating point, and well below as many eigenmodes'.
+    base = {**FLAT, 'elastic.load_modes': 10, 'elastic.cache_dir': str(tmp_path),
+            'elastic.load_basis_speeds_rpm': [1000.0, 4000.0]}
+    cfg = SimConfig.from_flat({**base, **OPERATING})
+    reference = Simulation.from_config(cfg).compliance
+    own = Simulation.from_config(cfg.updated({'elastic.load_basis_case': 'configured'}))
+    eigen = Simulation.from_config(cfg.updated({'elastic.load_modes': 0}))
+    dense = eigen.compliance.matrix
+    loads = _loads_at(cfg, eigen, OPERATING['engine.speed_rpm'])
+    exact = loads @ dense.T
+
+    errors = {name: np.linalg.norm(
+        exact - np.array([op.deformation_m(f) for f in loads]), axis=1).max()
+        for name, op in (('reference', reference), ('own', own.compliance),
+                         ('eigen', LowRankCompliance.from_dense(dense, rank=10)))}
+    assert np.linalg.norm(exact, axis=1).max() > 1e-6
+    # (measured: 0.82, 0.83 and 2.69 um; the largest deformation is 68 um)
+    assert errors['reference'] <= 1.25 * errors['own'], errors
+    assert errors['reference'] <= 0.5 * errors['eigen'], errors
+    for f in loads:
+        error = np.linalg.norm(dense @ f - reference.deformation_m(f))
+        assert error <= reference.error_bound_m(dense, f) * (1 + 1e-9) + 1e-18
+
+
+def test_a_design_whose_training_fails_steps_with_the_eigenmodes_and_says_why(tmp_path):
+    # One coupled iteration with tolerances no step meets: the training run fails.
+    cfg = SimConfig.from_flat({**FLAT, 'elastic.load_modes': 6,
+                               'elastic.cache_dir': str(tmp_path),
+                               'solver.max_iterations': 1, 'solver.eccentricity_tolerance': 1e-12,
+                               'solver.pressure_tolerance': 1e-12})
+    sim = Simulation.from_config(cfg)
+    assert 'the training run (reference case, 1000 rpm) with the eigenmodes failed' in \
+        sim.basis_failure
+    assert sim.skirt_description == (
+        'elastic skirt, the eigenmodes of its compliance within elastic.modal_error 0.01 '
+        '(2-norm bound), not the load basis: its training run failed')
+    eigen = Simulation.from_config(cfg.updated({'elastic.load_modes': 0}))
+    np.testing.assert_array_equal(sim.compliance.matrix, eigen.compliance.matrix)
+    assert sim._modes()[1].size == eigen._modes()[1].size
+    assert not list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))   # nothing cached

@@ -121,13 +121,14 @@ class Probe(SpunNode):
 @pytest.fixture(scope='module', autouse=True)
 def compliance_cached():
     """
-    Build the default (elastic) model of GRID once, so its FE compliance is cached.
+    Build the default (elastic) model of GRID once: its FE compliance and load basis cached.
 
-    The node then reads the matrix from the cache (elastic.cache_dir empty: the user
-    cache) instead of solving the FE model while the probe waits for it to subscribe.
+    The node then reads both from the cache (elastic.cache_dir empty: the user cache)
+    instead of solving the FE model and training the basis while the probe waits for it
+    to subscribe.
     """
     sim = Simulation.from_config(sim_config(*GRID))
-    assert sim.compliance.matrix.shape == (12 * 16, 12 * 16)
+    assert sim.compliance.eigenvectors.shape == (12 * 16, 16)
 
 
 @pytest.fixture(scope='module')

@@ -3,15 +3,19 @@ The load basis of the elastic coupling (elastic.load_modes > 0): POD modes of re
 
 The step's cost grows with the number of elastic unknowns. Instead of the
 leading eigenmodes of C, this basis keeps the force patterns the skirt really
-carries: the configured case is run to periodic once with the eigenmodes of
+carries: a training case is run to periodic with the eigenmodes of
 elastic.modal_error, and LowRankCompliance.from_loads takes the leading
-C-weighted POD modes of the nodal loads of its last cycle. The result is
-cached beside the compliance matrices, keyed by the compliance and the whole
-configuration, so the training run is paid once per case. docs/ELASTIC.md
-gives its accuracy against the dense compliance.
+C-weighted POD modes of the nodal loads of its last cycle. The training case is
+the design as configured under the reference operating conditions (the
+defaults' oil, liner temperatures, cylinder pressure and C_f), so that one
+basis serves every oil, speed and load of one design; elastic.load_basis_case
+= configured trains on the configured case itself. The result is cached beside
+the compliance matrices, keyed by the compliance and the training case.
+docs/ELASTIC.md gives its accuracy against the dense compliance.
 """
 
 import dataclasses
+import fcntl
 import json
 
 import numpy as np
@@ -21,18 +25,56 @@ from skirt_ros.core.elastic.operators import LowRankCompliance
 
 LOAD_BASIS_PREFIX = 'load_basis'
 
+# The operating conditions of a bench run: what the reference case takes from the
+# defaults. Every other key (geometry, surfaces, models, grid, solver, elastic) is
+# the design, which the basis is trained on and keyed by.
+OPERATING_KEYS = ('engine.speed_rpm', 'engine.crankcase_pressure_pa')
+OPERATING_PREFIXES = ('oil.', 'thermal.', 'pressure_model.',
+                      'contact.boundary_friction_coefficient')
 
-def describe_skirt(config):
-    """Say in one line which skirt model (and which elastic basis) config steps, for logs."""
+
+class TrainingFailed(ValueError):
+    """The training run of a load basis failed: the design steps with the eigenmodes."""
+
+
+def describe_skirt(config, basis_failure=''):
+    """
+    Say in one line which skirt model (and which elastic basis) config steps, for logs.
+
+    basis_failure: why the load basis could not be trained (Simulation.basis_failure).
+    """
     el = config.elastic
     if not el.enabled:
         return 'rigid skirt'
-    if el.load_modes <= 0:
+    if el.load_modes <= 0 or basis_failure:
         return (f'elastic skirt, the eigenmodes of its compliance within elastic.modal_error '
-                f'{el.modal_error:g} (2-norm bound)')
-    speeds = el.load_basis_speeds_rpm or (config.engine.speed_rpm,)
-    return (f'elastic skirt, {el.load_modes} load modes trained at '
+                f'{el.modal_error:g} (2-norm bound)'
+                + (', not the load basis: its training run failed' if basis_failure else ''))
+    training = training_config(config)
+    speeds = el.load_basis_speeds_rpm or (training.engine.speed_rpm,)
+    where = ('the reference case' if el.load_basis_case == 'reference'
+             else 'the configured case')
+    return (f'elastic skirt, {el.load_modes} load modes trained on {where} at '
             f'{", ".join(f"{v:g}" for v in speeds)} rpm')
+
+
+def _is_operating(key):
+    return key in OPERATING_KEYS or key.startswith(OPERATING_PREFIXES)
+
+
+def training_config(config):
+    """
+    Return the SimConfig the basis of config is trained on.
+
+    elastic.load_basis_case = reference: config's design under the defaults'
+    operating conditions (OPERATING_KEYS, OPERATING_PREFIXES); configured: config.
+    """
+    if config.elastic.load_basis_case == 'configured':
+        return config
+    from skirt_ros.core.config import DEFAULTS, SimConfig
+    flat = {key: (DEFAULTS[key] if _is_operating(key) else value)
+            for key, value in config.to_flat().items()}
+    return SimConfig.from_flat(flat)
 
 
 def cycle_loads_n(steps, node_area_m2):
@@ -43,11 +85,12 @@ def cycle_loads_n(steps, node_area_m2):
 
 def training_loads_n(config, compliance, simulation_class):
     """
-    Run the case to periodic with the eigenmodes; return the loads of its last cycle.
+    Run the training case to periodic with the eigenmodes; return its last cycle's loads.
 
-    With elastic.load_basis_speeds_rpm, one run per speed (the rest of the case as
-    configured), their last cycles' loads stacked: a basis for a live engine whose
-    speed moves over that range.
+    config is the training case (training_config). With elastic.load_basis_speeds_rpm,
+    one run per speed (the rest of the case unchanged), their last cycles' loads
+    stacked: a basis for a live engine whose speed moves over that range. A valid
+    last cycle is used even if solver.max_cycles came before periodicity.
     """
     from skirt_ros.core.pressure_model import CylinderPressureModel
     from skirt_ros.core.runner import run_cycles
@@ -60,30 +103,47 @@ def training_loads_n(config, compliance, simulation_class):
         sim.compliance = compliance
         run = run_cycles(case, CylinderPressureModel(case.engine, case.pressure_model),
                          until_periodic=True, simulation=sim)
-        if not run.converged:
-            raise ValueError(f'elastic.load_modes = {config.elastic.load_modes}: the training '
-                             f'run at {speed_rpm:g} rpm with the eigenmodes did not become '
-                             f'periodic ({run.failure_reason or "solver.max_cycles reached"})')
+        # A valid last cycle is a fair sample of the design's loads, periodic or not
+        # (a coarse grid may settle on a cycle-to-cycle oscillation); a failed one is not.
+        if run.failure_reason or len(run.last_cycle) != case.solver.steps_per_cycle:
+            raise TrainingFailed(
+                f'elastic.load_modes = {config.elastic.load_modes}: the training run '
+                f'({config.elastic.load_basis_case} case, {speed_rpm:g} rpm) with the '
+                f'eigenmodes failed ({run.failure_reason or "its last cycle stopped early"})')
         loads.append(cycle_loads_n(run.last_cycle, sim.grid.node_area_m2))
     return np.vstack(loads)
 
 
 def load_basis(config, compliance, simulation_class):
-    """Return the LowRankCompliance of elastic.load_modes load modes (cached)."""
+    """
+    Return the LowRankCompliance of elastic.load_modes load modes (cached).
+
+    A miss trains under an exclusive lock on the cache entry, so that processes
+    building the same design at once (a study's workers, the node and a test)
+    train it once and the others read it. Raises TrainingFailed if the training
+    run fails (nothing is cached then).
+    """
     dense = compliance.matrix
     n_modes = int(config.elastic.load_modes)
-    flat = config.to_flat()
+    training = training_config(config)
+    flat = training.to_flat()
     flat.pop('elastic.cache_dir')
     key = cache.cache_key({'compliance_sha256': cache._checksum(dense),
-                           'config': json.dumps(flat, sort_keys=True, default=str)})
+                           'training_case': json.dumps(flat, sort_keys=True, default=str)})
     path = cache.cache_path(config.elastic.cache_dir or cache.default_cache_dir(), key,
                             prefix=LOAD_BASIS_PREFIX)
-    stored, _ = cache.load_cached(path, key, (dense.shape[0] + 1, n_modes))
-    if stored is not None:
-        op = LowRankCompliance(stored[0], stored[1:], 1.0,
-                               description=f'{n_modes} load modes (cached)')
-        return op
-    loads = training_loads_n(config, compliance, simulation_class)
-    op = LowRankCompliance.from_loads(dense, loads, rank=n_modes)
-    cache.store(path, key, np.vstack([op.eigenvalues_m_per_n[None, :], op.eigenvectors]))
-    return op
+    shape = (dense.shape[0] + 1, n_modes)
+    stored, _ = cache.load_cached(path, key, shape)
+    if stored is None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path.with_suffix('.lock'), 'a') as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            stored, _ = cache.load_cached(path, key, shape)   # trained while we waited?
+            if stored is None:
+                loads = training_loads_n(training, compliance, simulation_class)
+                op = LowRankCompliance.from_loads(dense, loads, rank=n_modes)
+                cache.store(path, key, np.vstack([op.eigenvalues_m_per_n[None, :],
+                                                  op.eigenvectors]))
+                return op
+    return LowRankCompliance(stored[0], stored[1:], 1.0,
+                             description=f'{n_modes} load modes (cached)')
