@@ -53,6 +53,8 @@ def _p(key, default, kind, low=None, high=None, unit='', description='', **extra
 
 
 _PAPER_OIL_CHOICES = ('SAE-20', 'SAE-30', 'SAE-50', 'custom')
+# The oils the reference case of the load basis is trained on (docs/ELASTIC.md).
+REFERENCE_OILS = ('SAE-20', 'SAE-30', 'SAE-50')
 
 PARAMETERS = (
     # engine: the paper's Table 2 plus our documented defaults (docs/MODEL_CHOICES.md)
@@ -245,8 +247,9 @@ PARAMETERS = (
        "of a bench ([] = the training case's engine.speed_rpm alone)"),
     Parameter('elastic.load_basis_case', 'reference', str, choices=('reference', 'configured'),
               description='the case the load basis is trained on: reference = this design '
-              "under the defaults' oil, liner temperatures, cylinder pressure and C_f (one "
-              'basis for every operating point of a design); configured = this configuration'),
+              "under the defaults' oil, liner temperatures, cylinder pressure and C_f, and "
+              "the paper's three oils at the defaults' speed (one basis for every operating "
+              'point of a design); configured = this configuration'),
 )
 
 PARAMETER_BY_KEY = {p.key: p for p in PARAMETERS}
@@ -577,11 +580,14 @@ def _check_cross_keys(values):
                           f'of steps, in (0, 30] deg (e.g. 5, 2.5, 1)')
     speeds = values['elastic.load_basis_speeds_rpm']
     load_modes = values['elastic.load_modes']
-    n_samples = round(n) * max(1, len(speeds))
+    extra_oils = len(REFERENCE_OILS) - 1 if values['elastic.load_basis_case'] == 'reference' \
+        else 0
+    n_samples = round(n) * (max(1, len(speeds)) + extra_oils)
     if load_modes > n_samples:
         raise ConfigError(f'elastic.load_modes = {load_modes}: must be in '
                           f'[0, {n_samples}], at most the steps of the cycles it is trained '
-                          'on (720 / solver.step_deg per speed of elastic.load_basis_speeds_rpm)')
+                          'on (720 / solver.step_deg per speed of elastic.load_basis_speeds_rpm, '
+                          'and per extra oil of the reference case)')
     if values['piston.profile.kind'] == 'table':
         ys = values['piston.profile.table_axial_position_m']
         qs = values['piston.profile.table_profile_m']

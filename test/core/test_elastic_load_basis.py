@@ -41,14 +41,17 @@ def test_load_basis_is_trained_cached_and_bounded_on_the_cycle_it_carries(tmp_pa
 
 
 def test_more_load_modes_than_steps_in_the_training_cycle_are_refused():
-    one = {'elastic.load_basis_speeds_rpm': []}
+    one = {'elastic.load_basis_speeds_rpm': [], 'elastic.load_basis_case': 'configured'}
     with pytest.raises(ConfigError, match=r'elastic.load_modes = 145: must be in \[0, 144\]'):
         SimConfig.from_flat({**one, 'elastic.load_modes': 145})
     assert SimConfig.from_flat({**one, 'elastic.load_modes': 144}).elastic.load_modes == 144
-    # the defaults train on three speeds: three cycles of samples
-    assert SimConfig.from_flat({'elastic.load_modes': 432}).elastic.load_modes == 432
+    # the defaults train on three speeds and two more oils: five cycles of samples
+    assert SimConfig.from_flat({'elastic.load_modes': 720}).elastic.load_modes == 720
+    with pytest.raises(ConfigError, match=r'elastic.load_modes = 721: must be in \[0, 720\]'):
+        SimConfig.from_flat({'elastic.load_modes': 721})
     # two training speeds: two cycles of samples
-    two = {'elastic.load_basis_speeds_rpm': [1000.0, 3000.0]}
+    two = {'elastic.load_basis_speeds_rpm': [1000.0, 3000.0],
+           'elastic.load_basis_case': 'configured'}
     assert SimConfig.from_flat({**two, 'elastic.load_modes': 288}).elastic.load_modes == 288
     with pytest.raises(ConfigError, match=r'elastic.load_modes = 289: must be in \[0, 288\]'):
         SimConfig.from_flat({**two, 'elastic.load_modes': 289})
@@ -98,15 +101,18 @@ def test_the_node_log_names_the_skirt_model_and_its_basis():
     assert describe_skirt(SimConfig.from_flat({'elastic.load_modes': 0})) == (
         'elastic skirt, the eigenmodes of its compliance within elastic.modal_error 0.01 '
         '(2-norm bound)')
-    assert describe_skirt(SimConfig.from_flat({})) == \
-        'elastic skirt, 16 load modes trained on the reference case at 1000, 3000, 6000 rpm'
+    assert describe_skirt(SimConfig.from_flat({})) == (
+        'elastic skirt, 16 load modes trained on the reference case: SAE-30 at 1000 rpm, '
+        'SAE-30 at 3000 rpm, SAE-30 at 6000 rpm, SAE-20 at 1000 rpm, SAE-50 at 1000 rpm')
     own = {'elastic.load_modes': 10, 'elastic.load_basis_speeds_rpm': [],
-           'elastic.load_basis_case': 'configured', 'engine.speed_rpm': 2500.0}
+           'elastic.load_basis_case': 'configured', 'engine.speed_rpm': 2500.0,
+           'oil.name': 'SAE-50'}
     assert describe_skirt(SimConfig.from_flat(own)) == \
-        'elastic skirt, 10 load modes trained on the configured case at 2500 rpm'
-    # the reference case runs at the defaults' speed, whatever the configured one
+        'elastic skirt, 10 load modes trained on the configured case: SAE-50 at 2500 rpm'
+    # the reference case runs at the defaults' speed and oils, whatever the configured ones
     assert describe_skirt(SimConfig.from_flat({**own, 'elastic.load_basis_case': 'reference'})) \
-        == 'elastic skirt, 10 load modes trained on the reference case at 1000 rpm'
+        == ('elastic skirt, 10 load modes trained on the reference case: SAE-30 at 1000 rpm, '
+            'SAE-20 at 1000 rpm, SAE-50 at 1000 rpm')
 
 
 # Operating conditions of a bench run, away from the defaults, and one design change.
@@ -179,7 +185,7 @@ def test_a_design_whose_training_fails_steps_with_the_eigenmodes_and_says_why(tm
                                'solver.max_iterations': 1, 'solver.eccentricity_tolerance': 1e-12,
                                'solver.pressure_tolerance': 1e-12})
     sim = Simulation.from_config(cfg)
-    assert 'the training run (reference case, 1000 rpm) with the eigenmodes failed' in \
+    assert 'the training run (reference case, SAE-30 at 1000 rpm) with the eigenmodes failed' in \
         sim.basis_failure
     assert sim.skirt_description == (
         'elastic skirt, the eigenmodes of its compliance within elastic.modal_error 0.01 '

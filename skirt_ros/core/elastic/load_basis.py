@@ -3,12 +3,13 @@ The load basis of the elastic coupling (elastic.load_modes > 0): POD modes of re
 
 The step's cost grows with the number of elastic unknowns. Instead of the
 leading eigenmodes of C, this basis keeps the force patterns the skirt really
-carries: a training case is run to periodic with the eigenmodes of
+carries: training cases are run to periodic with the eigenmodes of
 elastic.modal_error, and LowRankCompliance.from_loads takes the leading
-C-weighted POD modes of the nodal loads of its last cycle. The training case is
+C-weighted POD modes of the nodal loads of their last cycles. The training case is
 the design as configured under the reference operating conditions (the
-defaults' oil, liner temperatures, cylinder pressure and C_f), so that one
-basis serves every oil, speed and load of one design; elastic.load_basis_case
+defaults' oil, liner temperatures, cylinder pressure and C_f) at the speeds of
+elastic.load_basis_speeds_rpm, plus the paper's other oils at its speed, so that
+one basis serves every oil, speed and load of one design; elastic.load_basis_case
 = configured trains on the configured case itself. The result is cached beside
 the compliance matrices, keyed by the compliance and the training case.
 docs/ELASTIC.md gives its accuracy against the dense compliance.
@@ -50,12 +51,11 @@ def describe_skirt(config, basis_failure=''):
         return (f'elastic skirt, the eigenmodes of its compliance within elastic.modal_error '
                 f'{el.modal_error:g} (2-norm bound)'
                 + (', not the load basis: its training run failed' if basis_failure else ''))
-    training = training_config(config)
-    speeds = el.load_basis_speeds_rpm or (training.engine.speed_rpm,)
     where = ('the reference case' if el.load_basis_case == 'reference'
              else 'the configured case')
-    return (f'elastic skirt, {el.load_modes} load modes trained on {where} at '
-            f'{", ".join(f"{v:g}" for v in speeds)} rpm')
+    points = ', '.join(f'{c.oil.name} at {c.engine.speed_rpm:g} rpm'
+                       for c in training_cases(config))
+    return f'elastic skirt, {el.load_modes} load modes trained on {where}: {points}'
 
 
 def _is_operating(key):
@@ -83,22 +83,36 @@ def cycle_loads_n(steps, node_area_m2):
                       * node_area_m2).ravel() for s in steps])
 
 
+def training_cases(config):
+    """
+    Return the cases (SimConfigs) whose periodic cycles train the basis of config.
+
+    The training case (training_config) at each speed of elastic.load_basis_speeds_rpm
+    ([] = its own speed): a basis for a live engine whose speed moves over that range.
+    The reference case adds the paper's other oils (REFERENCE_OILS) at its own speed:
+    a thinner oil loads the skirt in other patterns (more contact near firing).
+    """
+    from skirt_ros.core.config import REFERENCE_OILS
+    training = training_config(config)
+    speeds = config.elastic.load_basis_speeds_rpm or (training.engine.speed_rpm,)
+    cases = [dataclasses.replace(training, engine=dataclasses.replace(
+        training.engine, speed_rpm=float(v))) for v in speeds]
+    if config.elastic.load_basis_case == 'reference':
+        cases += [training.updated({'oil.name': name}) for name in REFERENCE_OILS
+                  if name != training.oil.name]
+    return cases
+
+
 def training_loads_n(config, compliance, simulation_class):
     """
-    Run the training case to periodic with the eigenmodes; return its last cycle's loads.
+    Run each training case to periodic with the eigenmodes; stack their last cycles' loads.
 
-    config is the training case (training_config). With elastic.load_basis_speeds_rpm,
-    one run per speed (the rest of the case unchanged), their last cycles' loads
-    stacked: a basis for a live engine whose speed moves over that range. A valid
-    last cycle is used even if solver.max_cycles came before periodicity.
+    A valid last cycle is used even if solver.max_cycles came before periodicity.
     """
     from skirt_ros.core.pressure_model import CylinderPressureModel
     from skirt_ros.core.runner import run_cycles
-    speeds = config.elastic.load_basis_speeds_rpm or (config.engine.speed_rpm,)
     loads = []
-    for speed_rpm in speeds:
-        case = dataclasses.replace(config, engine=dataclasses.replace(
-            config.engine, speed_rpm=float(speed_rpm)))
+    for case in training_cases(config):
         sim = simulation_class(case)
         sim.compliance = compliance
         run = run_cycles(case, CylinderPressureModel(case.engine, case.pressure_model),
@@ -108,8 +122,9 @@ def training_loads_n(config, compliance, simulation_class):
         if run.failure_reason or len(run.last_cycle) != case.solver.steps_per_cycle:
             raise TrainingFailed(
                 f'elastic.load_modes = {config.elastic.load_modes}: the training run '
-                f'({config.elastic.load_basis_case} case, {speed_rpm:g} rpm) with the '
-                f'eigenmodes failed ({run.failure_reason or "its last cycle stopped early"})')
+                f'({config.elastic.load_basis_case} case, {case.oil.name} at '
+                f'{case.engine.speed_rpm:g} rpm) with the eigenmodes failed '
+                f'({run.failure_reason or "its last cycle stopped early"})')
         loads.append(cycle_loads_n(run.last_cycle, sim.grid.node_area_m2))
     return np.vstack(loads)
 
@@ -128,8 +143,10 @@ def load_basis(config, compliance, simulation_class):
     training = training_config(config)
     flat = training.to_flat()
     flat.pop('elastic.cache_dir')
+    points = [[c.oil.name, c.engine.speed_rpm] for c in training_cases(config)]
     key = cache.cache_key({'compliance_sha256': cache._checksum(dense),
-                           'training_case': json.dumps(flat, sort_keys=True, default=str)})
+                           'training_case': json.dumps(flat, sort_keys=True, default=str),
+                           'training_points': json.dumps(points)})
     path = cache.cache_path(config.elastic.cache_dir or cache.default_cache_dir(), key,
                             prefix=LOAD_BASIS_PREFIX)
     shape = (dense.shape[0] + 1, n_modes)
@@ -140,7 +157,7 @@ def load_basis(config, compliance, simulation_class):
             fcntl.flock(lock, fcntl.LOCK_EX)
             stored, _ = cache.load_cached(path, key, shape)   # trained while we waited?
             if stored is None:
-                loads = training_loads_n(training, compliance, simulation_class)
+                loads = training_loads_n(config, compliance, simulation_class)
                 op = LowRankCompliance.from_loads(dense, loads, rank=n_modes)
                 cache.store(path, key, np.vstack([op.eigenvalues_m_per_n[None, :],
                                                   op.eigenvectors]))
