@@ -43,9 +43,13 @@ def main(argv=None):
     parser.add_argument('--rpm', default='1000,2000,3000,4000,5000,6000,7000',
                         help='comma-separated engine speeds')
     parser.add_argument('--cycles', type=int, default=3, help='timed cycles per run')
-    parser.add_argument('--modes', type=int, default=24,
-                        help="the elastic default's mode count, for the block solve's floor")
+    parser.add_argument('--modes', type=int, default=None,
+                        help="elastic unknowns for the block solve's floor (default: the "
+                        "default's elastic.load_modes)")
     args = parser.parse_args(argv)
+    if args.modes is None:
+        from skirt_ros.core.config import SimConfig
+        args.modes = SimConfig.from_flat({}).elastic.load_modes
     speeds = [float(r) for r in args.rpm.split(',')]
     started = datetime.datetime.now(datetime.timezone.utc)
     load_before = os.getloadavg()
