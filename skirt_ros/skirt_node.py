@@ -133,12 +133,21 @@ class SkirtSolverNode(Node):
             except SolverProcessError as err:
                 self.sinks.close()
                 raise ConfigError(str(err)) from None
-            self.get_logger().info(f'solver kernels ready in {solver.kernel_load_s:.1f} s, '
-                                   'in the solver process')
+            self._log_solver_ready(solver.kernel_load_s, solver.model_build_s,
+                                   'the solver process')
             return solver
         seconds = load_kernels()
-        self.get_logger().info(f'solver kernels ready in {seconds:.1f} s')
-        return InlineSolver(Simulation.from_config(self.config))
+        t0 = time.perf_counter()
+        simulation = Simulation.from_config(self.config)
+        self._log_solver_ready(seconds, time.perf_counter() - t0, 'the node')
+        return InlineSolver(simulation)
+
+    def _log_solver_ready(self, kernel_load_s, model_build_s, where):
+        # A design's first start builds its FE compliance and trains its load basis
+        # (docs/ELASTIC.md); later starts read both from the cache.
+        self.get_logger().info(f'solver kernels ready in {kernel_load_s:.1f} s, model built in '
+                               f'{model_build_s:.1f} s (compliance and load basis are cached '
+                               f'per design), in {where}')
 
     # -- startup handshake ---------------------------------------------------------------
 

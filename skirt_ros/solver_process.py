@@ -132,11 +132,13 @@ def _serve(config, conn):
         from skirt_ros.core.compile_kernels import load_kernels
         from skirt_ros.core.simulation import Simulation
         kernel_load_s = load_kernels()
+        t0 = time.perf_counter()
         simulation = Simulation.from_config(config)
+        build_s = time.perf_counter() - t0
     except Exception as err:  # noqa: B902 reported to the node, which refuses to start
         conn.send(('failed', f'{type(err).__name__}: {err}'))
         return
-    conn.send(('ready', (kernel_load_s, simulation.skirt_description,
+    conn.send(('ready', (kernel_load_s, build_s, simulation.skirt_description,
                          simulation.basis_failure)))
     while True:
         try:
@@ -168,6 +170,7 @@ class ProcessSolver:
         self.config = config
         self.restarts = 0
         self.kernel_load_s = 0.0
+        self.model_build_s = 0.0        # Simulation.from_config: FE compliance, load basis
         self.skirt_description = ''     # the skirt model the process steps, for logs
         self.basis_failure = ''         # why it steps without the load basis ('' if not)
         self._settings = {}
@@ -188,7 +191,8 @@ class ProcessSolver:
         if kind != 'ready':
             self._process.join(1.0)
             raise SolverProcessError(f'the solver process did not start: {info}')
-        self.kernel_load_s, self.skirt_description, self.basis_failure = info
+        self.kernel_load_s, self.model_build_s, self.skirt_description, \
+            self.basis_failure = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
         for requests, with_film in self._batches:

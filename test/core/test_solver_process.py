@@ -153,3 +153,24 @@ def test_a_killed_process_is_replaced_and_only_its_batch_is_lost(process_solver)
     fresh.submit(requests(8, 2))
     assert all(same_result(a.result, b.result)
                for a, b in zip(process_solver.collect(), fresh.collect()))
+
+
+def test_the_process_reports_the_skirt_model_it_steps_and_a_failed_basis(tmp_path):
+    # One coupled iteration with tolerances no step meets: the load basis cannot be
+    # trained, so the process steps with the eigenmodes and must say so to the node.
+    cfg = SimConfig.from_flat({
+        'grid.n_axial': 10, 'grid.n_circumferential': 4, 'solver.step_deg': 10.0,
+        'solver.firing_window_deg': [], 'elastic.load_basis_speeds_rpm': [],
+        'elastic.load_modes': 6, 'elastic.cache_dir': str(tmp_path),
+        'solver.max_iterations': 1, 'solver.eccentricity_tolerance': 1e-12,
+        'solver.pressure_tolerance': 1e-12})
+    inline = Simulation.from_config(cfg)
+    assert inline.basis_failure
+    solver = ProcessSolver(cfg)
+    try:
+        assert solver.basis_failure == inline.basis_failure
+        assert solver.skirt_description == inline.skirt_description
+        assert 'not the load basis' in solver.skirt_description
+        assert solver.model_build_s > 0.0
+    finally:
+        solver.close()
