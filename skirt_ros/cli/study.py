@@ -309,8 +309,10 @@ def run(args):
     pool = StudyPool(jobs) if jobs > 1 and not args.scheduler else None
     try:
         try:
+            # A sensitivity end may leave the physical range: a row marked not physical.
             results = run_cases(cases, jobs=jobs, scheduler=args.scheduler, cache=cache,
-                                progress=progress, pool=pool)
+                                progress=progress, pool=pool,
+                                keep_failed=args.study == 'sensitivity')
         except StudyError as err:
             print(f'{name}: {err}', file=sys.stderr)
             return 1
@@ -319,7 +321,11 @@ def run(args):
             return 2
         t_cases = time.perf_counter() - t0
         figures = plots.FigureJobs()
-        files = WRITERS[args.study](out, cases, results, args, figures)
+        try:
+            files = WRITERS[args.study](out, cases, results, args, figures)
+        except StudyError as err:     # e.g. a sensitivity study whose defaults failed
+            print(f'{name}: {err}', file=sys.stderr)
+            return 1
         figures.run(pool)
     finally:
         if pool is not None:

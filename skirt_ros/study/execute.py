@@ -242,7 +242,8 @@ def _run_dask(cases, address, progress):
         client.close()
 
 
-def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=None):
+def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=None,
+              keep_failed=False):
     """
     Return the CaseResult of every case, in order, computing only the cache misses.
 
@@ -250,7 +251,9 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=
     StudyPool the caller keeps for its figures, or one of this call's own), and a
     scheduler address on that Dask cluster. A result is cached as soon as it
     arrives, so an interrupted study resumes. Raises StudyError after the others
-    finished if any case failed.
+    finished if any case failed. keep_failed returns a run whose solver failed
+    (its failure_reason set, never cached) instead, for a study that reports such
+    runs as not physical (sensitivity); an exception in a case still fails.
     """
     progress = progress or CaseProgress(len(cases), 'study', enabled=False)
     results = [None] * len(cases)
@@ -275,7 +278,7 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=
     else:
         backend = _run_serial(missing)
     try:
-        failures = _collect(backend, missing, todo, results, cache, progress)
+        failures = _collect(backend, missing, todo, results, cache, progress, keep_failed)
     finally:
         if own_pool is not None:
             own_pool.close()
@@ -285,7 +288,7 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=
     return results
 
 
-def _collect(backend, missing, todo, results, cache, progress):
+def _collect(backend, missing, todo, results, cache, progress, keep_failed=False):
     """Store each result the backend yields in results (and the cache); return the failures."""
     failures = []
     for k, result, error in backend:
@@ -295,8 +298,13 @@ def _collect(backend, missing, todo, results, cache, progress):
             progress.done(case.label, failed=True)
             continue
         if result.failure_reason:   # the solver failed clearly: reported, never cached
-            failures.append(f'{case.label}: solver failed: {result.failure_reason}')
             progress.done(case.label, failed=True)
+            if keep_failed:
+                sys.stderr.write(f'{case.label}: solver failed: {result.failure_reason} '
+                                 '(kept, not physical)\n')
+                results[todo[k]] = result
+            else:
+                failures.append(f'{case.label}: solver failed: {result.failure_reason}')
             continue
         if result.key != case.key():
             # The worker hashed other code (a Dask worker with another skirt_ros): its

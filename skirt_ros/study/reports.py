@@ -10,6 +10,7 @@ import numpy as np
 
 from skirt_ros.study import claims as claim_checks
 from skirt_ros.study import plots, tables
+from skirt_ros.study.execute import StudyError
 from skirt_ros.study.labels import case_title
 from skirt_ros.study.sensitivity import INPUT_BY_SLUG
 from skirt_ros.study.sensitivity import sensitivity_rows
@@ -37,10 +38,17 @@ def _split(cases, results):
 def write_sensitivity(out, cases, results):
     """Write sensitivity.csv, print it, and draw tornado.png; return the files."""
     plain, other = _split(cases, results)
+    failed = [oil for oil, r in plain.items() if r.failure_reason]
+    if failed:
+        raise StudyError(f'the defaults failed for {", ".join(failed)}: ' + '; '.join(
+            plain[oil].failure_reason for oil in failed))
     base = {oil: r.summary for oil, r in plain.items()}
     ends = {(c.tags['input'], c.tags['end'], c.tags['oil']): r.summary for c, r in other}
+    failed_ends = {(c.tags['input'], c.tags['end'], c.tags['oil'])
+                   for c, r in other if r.failure_reason}
     inputs = [INPUT_BY_SLUG[s] for s in dict.fromkeys(c.tags['input'] for c, _ in other)]
-    rows = sensitivity_rows(inputs, base, ends, float(cases[0].flat['piston.radial_clearance_m']))
+    rows = sensitivity_rows(inputs, base, ends, float(cases[0].flat['piston.radial_clearance_m']),
+                            failed_ends)
     base_rows = [{'input': 'defaults', 'end': '', 'value': '', 'oil': oil, 'physical': True,
                   **{n: float(s[n]) for n in FIGURES}, **{f'change_{n}': 0.0 for n in FIGURES}}
                  for oil, s in base.items()]

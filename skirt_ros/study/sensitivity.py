@@ -108,12 +108,13 @@ def physical(summary, clearance_m):
     return bool(0.0 < moft < 10.0 * clearance_m and 0.0 <= p_max < 1e9 and np.isfinite(loss))
 
 
-def sensitivity_rows(inputs, base, ends, clearance_m):
+def sensitivity_rows(inputs, base, ends, clearance_m, failed=()):
     """
     Return one row per input, end and oil: the Table 3 figures and their change.
 
     base maps oil -> last-cycle summary at the defaults; ends maps (input name,
     end, oil) -> summary, keyed by the input slug. change_<figure> is (end - base) / base.
+    failed holds the keys of ends whose solver failed: their rows are not physical.
     """
     rows = []
     for item in inputs:
@@ -121,7 +122,8 @@ def sensitivity_rows(inputs, base, ends, clearance_m):
             for oil, reference in base.items():
                 summary = ends[(item.slug, end, oil)]
                 row = {'input': item.name, 'end': end, 'value': label, 'oil': oil,
-                       'physical': physical(summary, clearance_m)}
+                       'physical': ((item.slug, end, oil) not in failed
+                                    and physical(summary, clearance_m))}
                 for name in FIGURES:
                     row[name] = float(summary[name])
                     row[f'change_{name}'] = (float(summary[name]) - float(reference[name])) \

@@ -74,3 +74,19 @@ def test_sensitivity_changes_are_relative_to_the_defaults(out):
                                 abs_tol=1e-12)
     assert (out / 'sensitivity' / 'tornado.png').exists()
     assert main(['study', 'sensitivity', '--inputs', 'nonsense'] + COARSE) == 2
+
+
+def test_a_sensitivity_end_whose_solver_fails_is_a_row_not_physical(out, capsys):
+    # On this coarse grid the 18.75 deg lands run every oil's skirt into the liner: the
+    # stepper fails those runs. The study must still write its table, with those rows
+    # marked not physical, and name each failure; the other end stays physical.
+    capsys.readouterr()
+    assert main(['study', 'sensitivity', '--inputs', 'skirt_angle', '--out', str(out)]
+                + COARSE) == 0
+    err = capsys.readouterr().err
+    rows = [r for r in read_csv(out / 'sensitivity' / 'sensitivity.csv')
+            if r['input'] != 'defaults']
+    assert {(r['end'], r['physical']) for r in rows} == {('low', 'false'), ('high', 'true')}
+    for oil in PAPER_TABLE3:
+        assert f'{oil} skirt_angle low: solver failed: ' in err
+    assert err.count('(kept, not physical)') == len(PAPER_TABLE3)
