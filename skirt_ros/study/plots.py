@@ -283,37 +283,37 @@ def tornado_figure(rows, oils, inputs, title=''):
 
     rows are study.sensitivity.sensitivity_rows; one axes per oil (row) and figure
     (column), one bar per input and end, in % of the value at the defaults, the
-    inputs sorted by their largest effect. A run that diverged (row['physical'] false)
-    has no bar; its input's label says so.
+    inputs of each oil sorted by their largest effect on any figure. A run that
+    diverged (row['physical'] false) has no bar; its input's label says so.
     """
     fig = new_figure(13.0, 1.0 + 0.32 * len(inputs) * len(oils) + 0.8 * len(oils))
     axes = fig.subplots(len(oils), len(FIGURES), squeeze=False, sharey='row')
     by_key = {(r['input'], r['end'], r['oil']): r for r in rows}
     for i, oil in enumerate(oils):
+        change = {(name, item.name, end): by_key[(item.name, end, oil)][f'change_{name}']
+                  if by_key[(item.name, end, oil)]['physical'] else np.nan
+                  for name in FIGURES for item in inputs for end in ('low', 'high')}
+        # One order per row: its three axes share the y labels (sharey), so each must
+        # draw its bars in the order of those labels.
+        spread = [np.nanmax([abs(change[(name, item.name, end)]) for name in FIGURES
+                             for end in ('low', 'high')] + [0.0]) for item in inputs]
+        order = np.argsort(spread)
+        ys = np.arange(len(inputs))
+        names = [inputs[k].name + (' (a run diverged)' if any(
+            np.isnan(change[(FIGURES[0], inputs[k].name, end)]) for end in ('low', 'high'))
+            else '') for k in order]
         for j, name in enumerate(FIGURES):
             ax = axes[i, j]
-            change = {(item.name, end): by_key[(item.name, end, oil)][f'change_{name}']
-                      if by_key[(item.name, end, oil)]['physical'] else np.nan
-                      for item in inputs for end in ('low', 'high')}
-            spread = [np.nanmax([abs(change[(item.name, end)]) for end in ('low', 'high')]
-                                + [0.0]) for item in inputs]
-            order = np.argsort(spread)
-            ys = np.arange(len(inputs))
             for end, offset in (('low', -0.18), ('high', 0.18)):
-                values = [100.0 * change[(inputs[k].name, end)] for k in order]
+                values = [100.0 * change[(name, inputs[k].name, end)] for k in order]
                 ax.barh(ys + offset, np.nan_to_num(values), height=0.36,
                         color=END_COLOURS[end], label=f'{end} end of the range')
-            names = [inputs[k].name + (' (a run diverged)' if any(
-                np.isnan(change[(inputs[k].name, end)]) for end in ('low', 'high')) else '')
-                for k in order]
             ax.set_yticks(ys, names, fontsize='small')
             ax.axvline(0.0, color='black', lw=0.8)
             ax.grid(True, axis='x', alpha=0.3)
-            label, unit, _ = DISPLAY[name]
-            ax.set_title(f'{oil}: {label}', fontsize='medium')
-            if i == len(oils) - 1:
-                ax.set_xlabel(f'change from the defaults [%] ({label} in {unit})',
-                              fontsize='small')
+            ax.set_title(f'{oil}: {DISPLAY[name][0]}', fontsize='medium')
+            if i == len(oils) - 1:      # the title names the figure; long labels overlap
+                ax.set_xlabel('change from the defaults [%]', fontsize='small')
     fig.suptitle('sensitivity of the Table 3 figures to the open inputs'
                  + (f'\n{title}' if title else ''), fontsize='medium')
     outside_legend(fig)

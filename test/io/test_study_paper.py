@@ -90,3 +90,36 @@ def test_a_sensitivity_end_whose_solver_fails_is_a_row_not_physical(out, capsys)
     for oil in PAPER_TABLE3:
         assert f'{oil} skirt_angle low: solver failed: ' in err
     assert err.count('(kept, not physical)') == len(PAPER_TABLE3)
+
+
+def test_every_tornado_bar_sits_beside_the_label_of_its_own_input(out):
+    # The three axes of an oil share their y labels, so all three must draw their bars
+    # in one order: each bar's length must be its labelled input's change.
+    from skirt_ros.study.plots import tornado_figure
+    from skirt_ros.study.sensitivity import OPEN_INPUTS
+    assert main(['study', 'sensitivity', '--inputs', 'profile_rise,liner_bdc,wall_thickness',
+                 '--out', str(out)] + COARSE) == 0
+    rows = [dict(r, physical=r['physical'] == 'true',
+                 **{f'change_{n}': float(r[f'change_{n}']) for n in FIGURES})
+            for r in read_csv(out / 'sensitivity' / 'sensitivity.csv') if r['input'] != 'defaults']
+    names = {r['input'] for r in rows}
+    inputs = [item for item in OPEN_INPUTS if item.name in names]
+    oils = list(PAPER_TABLE3)
+    fig = tornado_figure(rows, oils, inputs)
+    fig.canvas.draw()       # the tick labels exist once drawn
+    axes = fig.axes[:len(oils) * len(FIGURES)]
+    by_key = {(r['input'], r['end'], r['oil']): r for r in rows}
+    checked = 0
+    for index, ax in enumerate(axes):
+        oil, name = oils[index // len(FIGURES)], FIGURES[index % len(FIGURES)]
+        # the labels are drawn on the row's first axes only (sharey)
+        labels = [t.get_text() for t in axes[index - index % len(FIGURES)].get_yticklabels()]
+        for bar in ax.patches:
+            y = bar.get_y() + bar.get_height() / 2
+            k = round(y)
+            end = 'low' if y < k else 'high'
+            want = 100.0 * by_key[(labels[k], end, oil)][f'change_{name}']
+            assert bar.get_width() == pytest.approx(want, rel=1e-12, abs=1e-12), \
+                (oil, name, labels[k], end)
+            checked += 1
+    assert checked == len(oils) * len(FIGURES) * len(inputs) * 2
