@@ -170,7 +170,7 @@ def test_the_reference_basis_carries_an_operating_point_it_was_not_trained_on(tm
         for name, op in (('reference', reference), ('own', own.compliance),
                          ('eigen', LowRankCompliance.from_dense(dense, rank=10)))}
     assert np.linalg.norm(exact, axis=1).max() > 1e-6
-    # (measured: 0.82, 0.83 and 2.69 um; the largest deformation is 68 um)
+    # (measured: 0.72, 0.83 and 2.69 um; the largest deformation is 68 um)
     assert errors['reference'] <= 1.25 * errors['own'], errors
     assert errors['reference'] <= 0.5 * errors['eigen'], errors
     for f in loads:
