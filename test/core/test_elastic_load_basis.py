@@ -74,7 +74,10 @@ def test_a_basis_trained_over_speeds_carries_each_speed_better_than_one_trained_
     # A live engine's speed moves: the basis trained on 1000 and 4000 rpm together must
     # carry the 4000 rpm loads with less elastic energy dropped, F^T (C - C_W) F, than
     # the basis of 1000 rpm alone, and stay within the per-load bound at both speeds.
-    base = {**FLAT, 'elastic.load_modes': 6, 'elastic.cache_dir': str(tmp_path)}
+    # Trained on the configured case, so that the speeds alone differ (the reference
+    # case adds two oils to both bases: 0.50x at 4000 rpm then).
+    base = {**FLAT, 'elastic.load_modes': 6, 'elastic.cache_dir': str(tmp_path),
+            'elastic.load_basis_case': 'configured'}
     one = Simulation.from_config(SimConfig.from_flat(base)).compliance
     cfg = SimConfig.from_flat({**base, 'elastic.load_basis_speeds_rpm': [1000.0, 4000.0]})
     sim = Simulation.from_config(cfg)
