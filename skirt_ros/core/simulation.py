@@ -159,9 +159,19 @@ class Simulation:
 
     @property
     def skirt_description(self):
-        """One line for logs: the skirt model this Simulation steps (load_basis.describe_skirt)."""
+        """
+        One line for logs: the skirt model this Simulation steps (load_basis.describe_skirt).
+
+        A load basis adds its largest deformation error on its own training loads.
+        """
         from skirt_ros.core.elastic.load_basis import describe_skirt
-        return describe_skirt(self.config, self.basis_failure)
+        text = describe_skirt(self.config, self.basis_failure)
+        error = getattr(self.compliance, 'training_error_m', None)
+        if error is not None:
+            largest = self.compliance.training_deformation_m
+            text += (f'; on its training loads |C F - C_W F| <= {1e6 * error:.2f} um, '
+                     f'{error / largest:.1e} of the largest |C F| (2-norms over the nodes)')
+        return text
 
     # ----------------------------------------------------------------- run-time settings
     def set_oil(self, oil):

@@ -5,6 +5,7 @@ import pytest
 
 from skirt_ros.core.config import ConfigError, SimConfig
 from skirt_ros.core.elastic.load_basis import cycle_loads_n, LOAD_BASIS_PREFIX, training_config
+from skirt_ros.core.elastic.load_basis import training_loads_n
 from skirt_ros.core.elastic.operators import LowRankCompliance
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.runner import run_cycles
@@ -23,10 +24,23 @@ def test_load_basis_is_trained_cached_and_bounded_on_the_cycle_it_carries(tmp_pa
     assert isinstance(op, LowRankCompliance)
     assert op.rank == 6
     assert len(list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))) == 1
-    # A second construction reads the cache: the very same basis.
-    again = Simulation.from_config(cfg).compliance
-    np.testing.assert_array_equal(again.eigenvectors, op.eigenvectors)
-    np.testing.assert_array_equal(again.eigenvalues_m_per_n, op.eigenvalues_m_per_n)
+    # A second construction reads the cache: the very same basis, and its stated error.
+    again = Simulation.from_config(cfg)
+    np.testing.assert_array_equal(again.compliance.eigenvectors, op.eigenvectors)
+    np.testing.assert_array_equal(again.compliance.eigenvalues_m_per_n, op.eigenvalues_m_per_n)
+    assert (again.compliance.training_error_m, again.compliance.training_deformation_m) == \
+        (op.training_error_m, op.training_deformation_m)
+    # That error is the largest |C F - C_W F| over the training loads, run again here.
+    eigen = Simulation.from_config(cfg.updated({'elastic.load_modes': 0}))
+    loads = training_loads_n(cfg, eigen.compliance, Simulation)
+    exact = loads @ eigen.compliance.matrix
+    errors = np.linalg.norm(exact - np.array([op.deformation_m(f) for f in loads]), axis=1)
+    assert op.training_error_m == pytest.approx(errors.max(), rel=1e-9)
+    assert op.training_deformation_m == pytest.approx(np.linalg.norm(exact, axis=1).max(),
+                                                      rel=1e-12)
+    assert 0.0 < op.training_error_m < op.training_deformation_m
+    assert f'on its training loads |C F - C_W F| <= {1e6 * op.training_error_m:.2f} um' in \
+        again.skirt_description
     # The case runs to periodic on the basis, and on each of its own loads the
     # deformation error against the dense C stays within the per-load bound.
     dense = Simulation.from_config(cfg.updated({'elastic.load_modes': 0})).compliance.matrix

@@ -25,6 +25,8 @@ from skirt_ros.core.elastic import cache
 from skirt_ros.core.elastic.operators import LowRankCompliance
 
 LOAD_BASIS_PREFIX = 'load_basis'
+# Beside each basis: its largest deformation error on its own training loads.
+TRAINING_ERROR_PREFIX = 'training_error'
 
 # The operating conditions of a bench run: what the reference case takes from the
 # defaults. Every other key (geometry, surfaces, models, grid, solver, elastic) is
@@ -150,6 +152,7 @@ def load_basis(config, compliance, simulation_class):
     path = cache.cache_path(config.elastic.cache_dir or cache.default_cache_dir(), key,
                             prefix=LOAD_BASIS_PREFIX)
     shape = (dense.shape[0] + 1, n_modes)
+    error_path = cache.cache_path(path.parent, key, prefix=TRAINING_ERROR_PREFIX)
     stored, _ = cache.load_cached(path, key, shape)
     if stored is None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -159,8 +162,28 @@ def load_basis(config, compliance, simulation_class):
             if stored is None:
                 loads = training_loads_n(config, compliance, simulation_class)
                 op = LowRankCompliance.from_loads(dense, loads, rank=n_modes)
+                errors = np.array([training_error_m(dense, loads, op)])
+                cache.store(error_path, key, errors)
                 cache.store(path, key, np.vstack([op.eigenvalues_m_per_n[None, :],
                                                   op.eigenvectors]))
+                op.training_error_m, op.training_deformation_m = errors[0]
                 return op
-    return LowRankCompliance(stored[0], stored[1:], 1.0,
-                             description=f'{n_modes} load modes (cached)')
+    op = LowRankCompliance(stored[0], stored[1:], 1.0,
+                           description=f'{n_modes} load modes (cached)')
+    errors, _ = cache.load_cached(error_path, key, (1, 2))
+    if errors is not None:
+        op.training_error_m, op.training_deformation_m = errors[0]
+    return op
+
+
+def training_error_m(dense, loads_n, op):
+    """
+    Return (largest |C F - C_W F|, largest |C F|) over the training loads F, in m.
+
+    The basis's stated error on the loads it was made from: the node logs it, and
+    docs/ELASTIC.md measures it on cases it was not trained on.
+    """
+    exact = loads_n @ dense                  # rows: C F (C is symmetric)
+    modal = (loads_n @ op.eigenvectors) * op.eigenvalues_m_per_n
+    error = np.linalg.norm(exact - modal @ op.eigenvectors.T, axis=1)
+    return float(error.max()), float(np.linalg.norm(exact, axis=1).max())
