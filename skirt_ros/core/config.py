@@ -580,8 +580,10 @@ def _check_cross_keys(values):
                           f'of steps, in (0, 30] deg (e.g. 5, 2.5, 1)')
     speeds = values['elastic.load_basis_speeds_rpm']
     load_modes = values['elastic.load_modes']
-    extra_oils = len(REFERENCE_OILS) - 1 if values['elastic.load_basis_case'] == 'reference' \
-        else 0
+    # The reference case trains on the oils of REFERENCE_OILS other than its own
+    # (load_basis.training_cases), at one speed each.
+    extra_oils = sum(name != DEFAULTS['oil.name'] for name in REFERENCE_OILS) \
+        if values['elastic.load_basis_case'] == 'reference' else 0
     n_samples = round(n) * (max(1, len(speeds)) + extra_oils)
     if load_modes > n_samples:
         raise ConfigError(f'elastic.load_modes = {load_modes}: must be in '
