@@ -145,9 +145,12 @@ class SkirtSolverNode(Node):
     def _log_solver_ready(self, kernel_load_s, model_build_s, where):
         # A design's first start builds its FE compliance and trains its load basis
         # (docs/ELASTIC.md); later starts read both from the cache.
+        el = self.config.elastic
+        cached = ('' if not el.enabled else
+                  ' (compliance and load basis are cached per design)' if el.load_modes > 0
+                  else ' (the compliance is cached per design)')
         self.get_logger().info(f'solver kernels ready in {kernel_load_s:.1f} s, model built in '
-                               f'{model_build_s:.1f} s (compliance and load basis are cached '
-                               f'per design), in {where}')
+                               f'{model_build_s:.1f} s{cached}, in {where}')
 
     # -- startup handshake ---------------------------------------------------------------
 

@@ -4,6 +4,8 @@ import argparse
 import importlib
 import sys
 
+from skirt_ros.core.config import ConfigError
+
 # name -> one-line help; each module skirt_ros.cli.<name> has add_arguments(parser) and run(args).
 SUBCOMMANDS = {
     'sim': 'run the solver over whole engine cycles',
@@ -43,7 +45,13 @@ def build_parser():
 def main(argv=None):
     """Parse the command line and run the subcommand; return its exit code."""
     args = build_parser().parse_args(argv)
-    return int(args._run(args) or 0)
+    try:
+        return int(args._run(args) or 0)
+    except ConfigError as err:
+        # A value valid on its own that the model built from it refuses (more load
+        # modes than a design's training loads carry): one line, as for any config error.
+        print(f'skirt {args.command}: {err}', file=sys.stderr)
+        return 2
 
 
 if __name__ == '__main__':

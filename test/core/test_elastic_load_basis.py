@@ -211,3 +211,35 @@ def test_a_design_whose_training_fails_steps_with_the_eigenmodes_and_says_why(tm
     np.testing.assert_array_equal(sim.compliance.matrix, eigen.compliance.matrix)
     assert sim._modes()[1].size == eigen._modes()[1].size
     assert not list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))   # nothing cached
+
+
+def test_more_load_modes_than_the_training_loads_carry_are_refused_naming_the_most(
+        tmp_path, capsys):
+    from skirt_ros.cli.main import main
+    base = {**FLAT, 'elastic.cache_dir': str(tmp_path)}
+    eigen = Simulation.from_config(SimConfig.from_flat({**base, 'elastic.load_modes': 0}))
+    loads = training_loads_n(SimConfig.from_flat({**base, 'elastic.load_modes': 1}),
+                             eigen.compliance, Simulation)
+    # Independent patterns counted here by an SVD of F C^1/2 (from_loads: eigh of F C F^T).
+    lam, vec = np.linalg.eigh(eigen.compliance.matrix)
+    s = np.linalg.svd(loads @ (vec * np.sqrt(np.clip(lam, 0.0, None))), compute_uv=False)
+    independent = int(np.sum(s ** 2 > 1e-14 * s[0] ** 2))
+    assert independent < loads.shape[0]       # so the config check alone cannot refuse it
+    too_many = SimConfig.from_flat({**base, 'elastic.load_modes': independent + 1})
+    with pytest.raises(ConfigError, match=rf'elastic.load_modes = {independent + 1}: must be '
+                                          rf'in \[0, {independent}\] for this design'):
+        Simulation.from_config(too_many)
+    assert not list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))   # nothing cached
+    most = Simulation.from_config(too_many.updated({'elastic.load_modes': independent}))
+    assert most.compliance.rank == independent
+    # The command line says it in one line, exit code 2, no traceback.
+    args = [f'{key}={value}' for key, value in base.items() if key != 'solver.firing_window_deg']
+    argv = ['sim', '--cycles', '1', '--set', 'solver.firing_window_deg=[]',
+            '--set', f'elastic.load_modes={independent + 1}']
+    for arg in args:
+        argv += ['--set', arg]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f'skirt sim: elastic.load_modes = {independent + 1}: must be in '
+                           f'[0, {independent}] for this design, the independent load '
+                           'patterns of its training cycles')

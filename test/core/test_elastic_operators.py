@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from skirt_ros.core.elastic import DenseCompliance, LowRankCompliance, RigidCompliance
+from skirt_ros.core.elastic.operators import TooFewLoadPatterns
 
 
 def smooth_spd_kernel(n_axial=6, n_theta=8):
@@ -108,7 +109,9 @@ def test_load_basis_is_exact_on_its_loads_and_never_overstates_a_deformation():
 def test_load_basis_refuses_a_rank_its_loads_do_not_span():
     c = smooth_spd_kernel(3, 4)
     loads = np.outer([1.0, 2.0, -1.0], np.arange(c.shape[0], dtype=float))
-    with pytest.raises(ValueError, match='fewer independent'):
+    # three loads of one pattern
+    with pytest.raises(TooFewLoadPatterns, match='span only 1 independent') as refused:
         LowRankCompliance.from_loads(c, loads, rank=2)
+    assert refused.value.independent == 1
     with pytest.raises(ValueError, match=r'rank = 4'):
         LowRankCompliance.from_loads(c, loads, rank=4)

@@ -22,7 +22,7 @@ import json
 import numpy as np
 
 from skirt_ros.core.elastic import cache
-from skirt_ros.core.elastic.operators import LowRankCompliance
+from skirt_ros.core.elastic.operators import LowRankCompliance, TooFewLoadPatterns
 
 LOAD_BASIS_PREFIX = 'load_basis'
 # Beside each basis: its largest deformation error on its own training loads.
@@ -161,7 +161,7 @@ def load_basis(config, compliance, simulation_class):
             stored, _ = cache.load_cached(path, key, shape)   # trained while we waited?
             if stored is None:
                 loads = training_loads_n(config, compliance, simulation_class)
-                op = LowRankCompliance.from_loads(dense, loads, rank=n_modes)
+                op = _from_training_loads(dense, loads, n_modes)
                 errors = np.array([training_error_m(dense, loads, op)])
                 cache.store(error_path, key, errors)
                 cache.store(path, key, np.vstack([op.eigenvalues_m_per_n[None, :],
@@ -174,6 +174,17 @@ def load_basis(config, compliance, simulation_class):
     if errors is not None:
         op.training_error_m, op.training_deformation_m = errors[0]
     return op
+
+
+def _from_training_loads(dense, loads_n, n_modes):
+    """LowRankCompliance.from_loads, with too many modes refused as elastic.load_modes."""
+    from skirt_ros.core.config import ConfigError
+    try:
+        return LowRankCompliance.from_loads(dense, loads_n, rank=n_modes)
+    except TooFewLoadPatterns as err:
+        raise ConfigError(
+            f'elastic.load_modes = {n_modes}: must be in [0, {err.independent}] for this '
+            f'design, the independent load patterns of its training cycles') from None
 
 
 def training_error_m(dense, loads_n, op):

@@ -32,6 +32,15 @@ def _check_compliance(c):
     return c
 
 
+class TooFewLoadPatterns(ValueError):
+    """More load modes were asked for than the sample loads have independent patterns."""
+
+    def __init__(self, rank, independent):
+        super().__init__(f'rank = {rank}: the loads span only {independent} independent '
+                         'patterns (energies above 1e-14 of the largest)')
+        self.independent = independent
+
+
 class RigidCompliance:
     """A rigid skirt: no deformation whatever the load."""
 
@@ -151,7 +160,7 @@ class LowRankCompliance:
         energy, q = np.linalg.eigh(cf @ f.T)
         energy, q = energy[::-1], q[:, ::-1]
         if energy[rank - 1] <= 1e-14 * energy[0]:
-            raise ValueError(f'rank = {rank}: the loads span fewer independent patterns')
+            raise TooFewLoadPatterns(rank, int(np.sum(energy > 1e-14 * energy[0])))
         # B = C W S^-1/2 with W = F^T q_r: C_W = B B^T = U s^2 U^T.
         b = (q[:, :rank].T @ cf).T / np.sqrt(energy[:rank])
         u, s, _ = np.linalg.svd(b, full_matrices=False)
