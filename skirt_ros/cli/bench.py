@@ -93,6 +93,7 @@ def run(args):
         'grid': [config.grid.n_axial, 2 * config.grid.n_circumferential],
         'step_deg': config.solver.step_deg,
         'speed_rpm': config.engine.speed_rpm,
+        'skirt_model': sim.skirt_description,
         'rerun': args.rerun,
         'film_every_n_steps': args.film_every_n_steps,
         'steps_per_cycle': steps,

@@ -180,6 +180,7 @@ def _run(args):
             print(f'skirt sim: --rerun {args.rerun}: {err}', file=sys.stderr)
             return 2, None
     sinks = [ConsoleSink(config.solver.steps_per_cycle, not args.quiet), rerun]
+    print(f'skirt model: {sim.skirt_description}')
     print(TABLE_HEADER)
     try:
         if args.input:

@@ -32,6 +32,7 @@ class RunResult:
     # recovery failed, or friction work that is not positive (Simulation.close_cycle).
     failure_reason: str = ''
     failed_steps: int = 0
+    skirt_model: str = ''       # the skirt model stepped (Simulation.skirt_description)
 
     def to_json_dict(self):
         """Return the JSON layout of `skirt sim --json` (NaN becomes null)."""
@@ -42,6 +43,7 @@ class RunResult:
             'converged': bool(self.converged),
             'failure_reason': self.failure_reason,
             'failed_steps': int(self.failed_steps),
+            'skirt_model': self.skirt_model,
             'steps_per_second': self.steps_per_second,
             'cycles': [{k: (int(c.cycle) if k == 'cycle' else clean(getattr(c, k)))
                         for k in CYCLE_KEYS} | {'periodic': bool(c.periodic)}
@@ -69,7 +71,8 @@ def run_cycles(config, pressure, *, cycles=None, until_periodic=False, speed_rpm
     n_steps = config.solver.steps_per_cycle
     step_deg = config.solver.step_deg
     max_cycles = cycles if cycles is not None else config.solver.max_cycles
-    result = RunResult(converged=False, steps_per_second=0.0)
+    result = RunResult(converged=False, steps_per_second=0.0,
+                       skirt_model=sim.skirt_description)
     t0, n_done = time.perf_counter(), 0
     current = []
     bad_in_a_row = 0

@@ -23,7 +23,7 @@ def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
     assert main(['sim', '--cycles', '2', '--quiet', '--json', str(out)] + COARSE) == 0
     data = json.loads(out.read_text())
     assert set(data) == {'converged', 'failure_reason', 'failed_steps', 'steps_per_second',
-                         'cycles', 'last_cycle'}
+                         'skirt_model', 'cycles', 'last_cycle'}
     assert (data['failure_reason'], data['failed_steps']) == ('', 0)
     assert [c['cycle'] for c in data['cycles']] == [0, 1]
     assert set(data['cycles'][0]) == set(CYCLE_KEYS) | {'periodic'}
@@ -34,6 +34,9 @@ def test_sim_json_has_the_documented_layout_and_the_runner_values(tmp_path):
                                'solver.firing_window_deg': []})
     direct = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=2)
     assert data['cycles'][1]['fmep_pa'] == pytest.approx(direct.cycles[1].fmep_pa, rel=1e-12)
+    assert data['skirt_model'] == direct.skirt_model == \
+        Simulation.from_config(cfg).skirt_description
+    assert data['skirt_model'].startswith('elastic skirt, 16 load modes trained on')
 
 
 def test_sim_runs_the_elastic_skirt_by_default_and_rigid_with_the_flag(tmp_path):
