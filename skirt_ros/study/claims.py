@@ -106,7 +106,8 @@ def contact_claims(series, wave_height_m):
         window = _in_window(phi, CONTACT_WINDOW_DEG)
         in_window = float(np.sum(load[window]) / np.sum(load)) if np.sum(load) > 0 else 1.0
         below = s['moft_m'] < wave_height_m
-        outside = contact_share(s) - contact_share(s, CONTACT_WINDOW_DEG)
+        # A difference of two sums of non-negative work: -1e-17 when all of it is inside.
+        outside = max(0.0, contact_share(s) - contact_share(s, CONTACT_WINDOW_DEG))
         holds = in_window >= 0.5 and (not below.any() or bool(below[window].any())) and \
             outside < 0.5
         out.append(Claim(

@@ -48,12 +48,16 @@ def case_title(flat, oils=None, with_cf=True):
     """
     Return the one-line name of a case from its flat configuration.
 
-    e.g. 'SAE-20, SAE-50 · 1000 rpm · C_f = 0.15 · grid 30 × 16 · elastic skirt';
+    e.g. 'SAE-20, SAE-50 · 1000 rpm · C_f = 0.15 · grid 30 × 16 · elastic skirt, 16 load
+    modes' (the elastic basis named as load_basis.describe_skirt names it);
     oils (a list of names) replaces the configuration's own oil.name; with_cf = False
     leaves C_f out (a figure that varies it).
     """
     oil = ', '.join(oils) if oils else flat['oil.name']
-    skirt = 'elastic skirt' if flat['elastic.enabled'] else 'rigid skirt'
+    load_modes = flat.get('elastic.load_modes', 0)
+    skirt = ('rigid skirt' if not flat['elastic.enabled'] else
+             f'elastic skirt, {load_modes} load modes' if load_modes > 0 else
+             'elastic skirt, eigenmodes')
     cf = f'C_f = {flat["contact.boundary_friction_coefficient"]:g} · ' if with_cf else ''
     return (f'{oil} · {flat["engine.speed_rpm"]:g} rpm · {cf}'
             f'grid {flat["grid.n_axial"]} × {2 * flat["grid.n_circumferential"]} · {skirt}')

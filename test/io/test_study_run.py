@@ -34,7 +34,7 @@ SUMMARY_KEYS = ('min_moft_m', 'max_hydrodynamic_pressure_pa', 'mean_power_loss_w
                 'friction_work_j', 'max_contact_pressure_pa', 'periodic_residual')
 CRANK_ANGLE_PNGS = {f'{stem}.png': names for stem, names in plots.CRANK_ANGLE_FIGURES.items()}
 # The case every coarse figure names in its title.
-CASE_TITLE = 'SAE-20, SAE-50 · 1000 rpm · C_f = 0.15 · grid 8 × 10 · elastic skirt'
+CASE_TITLE = 'SAE-20, SAE-50 · 1000 rpm · C_f = 0.15 · grid 8 × 10 · elastic skirt, 16 load modes'
 
 
 def skirt(*argv, calls=None):
@@ -270,7 +270,8 @@ def test_cf_study_tables_fmep_per_coefficient_and_shares_the_cache(study):
     assert ax['xlabel'] == 'boundary friction coefficient C_f [–]'
     assert ax['ylabel'] == 'friction mean effective pressure [kPa]'
     assert described['suptitle'] == ('skirt FMEP against the boundary friction coefficient '
-                                     'C_f\nSAE-20 · 1000 rpm · grid 8 × 10 · elastic skirt')
+                                     'C_f\nSAE-20 · 1000 rpm · grid 8 × 10 · elastic skirt, '
+                                     '16 load modes')
     fmep = [1e-3 * number(r['fmep_pa']) for r in rows]
     assert ax['line_data'] == [{'n': 2, 'x': [0.05, 0.15], 'y': [min(fmep), max(fmep)]}]
 
