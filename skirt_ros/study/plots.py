@@ -128,6 +128,9 @@ class FigureJobs:
     def run(self, pool=None):
         """Draw and save every queued figure: on pool (execute.StudyPool) if given."""
         jobs, self._jobs = self._jobs, []
+        # Field snapshots first: each costs about 4 line figures, and two left for last
+        # would keep one worker busy after the other is done.
+        jobs.sort(key=lambda job: job[0] is not snapshot_figure)
         if pool is None or len(jobs) < 2:
             for job in jobs:
                 render(*job)
@@ -212,7 +215,10 @@ def snapshot_figure(target_deg, snapshots, title=''):
             for land in _land_slices(theta):
                 mesh = ax.pcolormesh(theta[land], y, scaled(name, fields[name][k][:, land]),
                                      shading='nearest', vmin=limits[name][0],
-                                     vmax=limits[name][1], cmap='viridis')
+                                     vmax=limits[name][1], cmap='viridis',
+                                     # one image in the SVG, not a path per cell: a
+                                     # third of the figure's time (axes stay vector)
+                                     rasterized=True)
             ax.set_xlim(theta[0], theta[-1])
             ax.invert_yaxis()  # skirt top (y = 0) at the top
             ax.set_title(f'{label}: {SNAPSHOT_TITLES[name]}', fontsize='medium')
