@@ -167,7 +167,10 @@ def run(args):
           f'{config.grid.n_axial}x{config.grid.n_circumferential} nodes per land; real time '
           f'at {args.rpm:g} rpm needs {budget_s * 1e3:.2f} ms')
     if requested_rate is None and rate_factor < 1.0:
-        print(f'the solver is slower than real time: the virtual engine runs at rate_factor '
+        # The node's step (its Rerun recording and log, two cores shared with the engine)
+        # costs more than this offline one: README, "Real time with the elastic skirt".
+        print(f'that is more than half of a step in real time, which the node needs beside '
+              f'its log, Rerun and the engine: the virtual engine runs at rate_factor '
               f'{rate_factor:.3g} (engine time = {rate_factor:.3g} x wall time) so that no '
               'input is lost')
     mcap_path, rrd_path = out / 'demo.mcap', out / 'demo.rrd'
