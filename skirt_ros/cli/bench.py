@@ -13,16 +13,17 @@ import sys
 import time
 
 from skirt_ros.cli.json_output import check_json_path, STDOUT
-from skirt_ros.cli.sim import add_config_arguments, add_film_every_argument, load_case
+from skirt_ros.cli.sim import add_config_arguments, add_film_every_argument, integer_at_least
+from skirt_ros.cli.sim import load_case
 from skirt_ros.core.simulation import Simulation
 
 
 def add_arguments(parser):
     """Add the options of `skirt bench`."""
     add_config_arguments(parser)
-    parser.add_argument('--warmup-cycles', type=int, default=1,
+    parser.add_argument('--warmup-cycles', type=integer_at_least(0), default=1,
                         help='cycles run before timing (start-up transient)')
-    parser.add_argument('--cycles', type=int, default=5,
+    parser.add_argument('--cycles', type=integer_at_least(1), default=5,
                         help='timed cycles, each timed on its own (the figures are medians: '
                         'a shared machine is noisy)')
     parser.add_argument('--json', metavar='PATH',

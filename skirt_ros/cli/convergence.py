@@ -14,7 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 import sys
 
 from skirt_ros.cli.json_output import check_json_path, write_json
-from skirt_ros.cli.sim import add_config_arguments, load_case
+from skirt_ros.cli.sim import add_config_arguments, integer_at_least, load_case
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.runner import run_cycles
 
@@ -31,7 +31,8 @@ def add_arguments(parser):
                         '(default 0.5,1,2,4)')
     parser.add_argument('--substeps', default='1,2,5,10',
                         help='sub-steps per cadence step of the time study (default 1,2,5,10)')
-    parser.add_argument('--jobs', type=int, default=2, help='cases run in parallel')
+    parser.add_argument('--jobs', type=integer_at_least(1), default=2,
+                        help='cases run in parallel')
     parser.add_argument('--json', metavar='PATH', help='write the table as JSON')
     parser.add_argument('--markdown', metavar='PATH', help='write the table as Markdown')
 

@@ -94,14 +94,20 @@ def add_film_every_argument(parser, what):
                         help=f'{what} every N steps (the scalars stay at every step)')
 
 
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'{text!r}: must be an integer >= 1')
-    return value
+def integer_at_least(low):
+    """Return an argparse type: an integer >= low, else a one-line usage error."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if value < low:
+            raise argparse.ArgumentTypeError(f'{text!r}: must be an integer >= {low}')
+        return value
+    return parse
+
+
+_positive_int = integer_at_least(1)
 
 
 def check_arguments(args):
