@@ -6,6 +6,7 @@ Each key keeps its dotted name (``grid.n_axial``), its description, unit and ran
 additional_constraints); keys not marked runtime_changeable are read-only.
 """
 
+from dataclasses import replace
 import math
 import sys
 
@@ -13,7 +14,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter as RosParameter
 
-from skirt_ros.core.config import ConfigError, Parameter, PARAMETERS
+from skirt_ros.core.config import check_value, ConfigError, Parameter, PARAMETERS
 from skirt_ros.io.config_file import load_params
 from skirt_ros.io.config_file import nearest_key_hint
 from skirt_ros.io.config_file import parse_override
@@ -126,6 +127,10 @@ def declare(node, params, choices=None):
         except Exception as err:  # noqa: B902 rclpy raises several unrelated types here
             raise ConfigError(f'parameter {param.key}: {err}') from None
         values[param.key] = list(value or ()) if param.value_type is list else value
+        # The descriptor's ranges are closed; the table's open ends (rate_factor > 0) and
+        # choices are checked here, with the key and the range in the message.
+        check_value(replace(param, choices=tuple(choices[param.key])) if param.key in choices
+                    else param, values[param.key])
     return values
 
 
@@ -159,7 +164,11 @@ def command_line_overrides(argv, params):
             if types[name] is float and isinstance(value, int) and not isinstance(value, bool):
                 value = float(value)
             if types[name] is list:
-                value = [float(v) for v in value]
+                try:
+                    value = [float(v) for v in value]
+                except (TypeError, ValueError):
+                    raise ConfigError(f'{name} = {raw}: must be a list of finite '
+                                      'numbers') from None
             out.append(RosParameter(name, value=value))
     return out
 

@@ -305,6 +305,9 @@ def _check_value(param, value):
     return value
 
 
+check_value = _check_value   # for the nodes' own parameter tables (node_params.declare)
+
+
 def _refuse_unknown(keys, known):
     for key in keys:
         if key not in known:
