@@ -292,6 +292,8 @@ def run(args):
         return 2
     stop_signals.init_rclpy()
     node = rclpy.create_node('skirt_replay')
+    for line in mcap_read.unfinished_warnings(args.log):
+        node.get_logger().warning(line)
     try:
         replayer = Replayer(node, args.log, topics=args.topics, rate=args.rate, remaps=remaps,
                             start_s=args.start, duration_s=args.duration, loop=args.loop,

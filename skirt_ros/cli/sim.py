@@ -224,8 +224,10 @@ def _exit_code(result, until_periodic):
 
 def _run_on_log(args, sim, sinks):
     """Drive the solver with a log's inputs through the node's stepping logic."""
-    from skirt_ros.io import offline
+    from skirt_ros.io import mcap_read, offline
     try:
+        for line in mcap_read.unfinished_warnings(args.input):
+            print(f'skirt sim: warning: --input {line}', file=sys.stderr)
         n = offline.run_offline(sim, args.input, args.mcap, sinks=sinks,
                                 film_every_n_steps=args.film_every_n_steps)
     except (OSError, RuntimeError, ValueError) as err:

@@ -11,12 +11,18 @@ from dataclasses import dataclass
 import importlib
 import os
 from pathlib import Path
+import struct
 
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 import yaml
+
+
+# What the mcap readers raise on a file cut inside a record (a writer killed mid-write);
+# struct.error when the cut falls inside a record's fixed-size fields.
+_TORN = (McapError, ValueError, EOFError, IndexError, KeyError, OSError, struct.error)
 
 
 class McapReadError(ValueError):
@@ -107,7 +113,7 @@ class LogReader:
             if summary is not None and summary.chunk_indexes:
                 self._summary = summary
                 self.finished = True
-        except (McapError, ValueError, EOFError, IndexError, KeyError, OSError):
+        except _TORN:
             self._summary = None
         self.topics = {}
         self.metadata = {}
@@ -156,7 +162,7 @@ class LogReader:
                 record = next(records)
             except StopIteration:
                 return
-            except (McapError, ValueError, EOFError, IndexError, KeyError, OSError):
+            except _TORN:
                 self.truncated = True
                 return
             if type(record).__name__ == 'Header':
@@ -226,6 +232,27 @@ def read_topics(path):
                 else:
                     topics[name] = info
     return topics
+
+
+def unfinished_warnings(path):
+    """
+    One line per file of a log that was never finished (its writer stopped): read how far.
+
+    Such a file has no summary, so a reader scans it to its last complete record; the
+    user should know the log may end early, and can rewrite it with recover().
+    """
+    lines = []
+    for file in log_files(path):
+        with LogReader(file) as reader:
+            if reader.finished:
+                continue
+            count = sum(info.message_count for info in reader.topics.values())
+            tail = ('a torn last record was left out' if reader.truncated
+                    else 'its records are whole')
+            lines.append(f'{file}: not finished (no summary: its writer stopped before '
+                         f'closing it); read up to its last complete record, {count} '
+                         f'messages ({tail})')
+    return lines
 
 
 def recover(src, dst, *, chunk_size_bytes=1 << 20):

@@ -128,3 +128,40 @@ def test_offline_run_equals_driving_the_simulation_directly(input_log, config, t
     arrays = messages.film_msg_to_arrays(films[-1])
     np.testing.assert_array_equal(
         arrays['film_thickness_m'], seen[-1][1].film_thickness_m.astype(np.float32))
+
+
+def test_an_unfinished_input_log_is_read_to_its_last_whole_record_and_named(
+        input_log, tmp_path, capsys):
+    """A log whose writer stopped (no summary, torn tail): sim --input warns how far it read."""
+    from skirt_ros.cli.main import main
+    path, _ = input_log
+    assert mcap_read.unfinished_warnings(path) == []          # a finished log: nothing
+    data = path.read_bytes()
+    torn = tmp_path / 'torn.mcap'
+    torn.write_bytes(data[:len(data) // 2])
+    read = sum(1 for _ in mcap_read.read_messages(torn))
+    assert 0 < read < 2 * (LAST_DEG - FIRST_DEG + 1)
+    lines = mcap_read.unfinished_warnings(torn)
+    assert lines == [f'{torn}: not finished (no summary: its writer stopped before closing '
+                     f'it); read up to its last complete record, {read} messages (a torn '
+                     'last record was left out)']
+    args = ['sim', '--input', str(torn), '--quiet']
+    for override in OVERRIDES:
+        args += ['--set', override]
+    assert main(args) == 0
+    assert f'skirt sim: warning: --input {lines[0]}' in capsys.readouterr().err
+
+
+def test_a_log_cut_at_any_byte_reads_as_a_prefix_of_its_messages(input_log, tmp_path):
+    """A writer killed anywhere: the reader never raises, and keeps the messages before the cut."""
+    path, _ = input_log
+    data = path.read_bytes()
+    whole = [(m.topic, m.log_time_ns, bytes(m.data)) for m in mcap_read.read_messages(path)]
+    torn = tmp_path / 'cut.mcap'
+    counts = set()
+    for cut in range(8, len(data), 61):
+        torn.write_bytes(data[:cut])
+        read = [(m.topic, m.log_time_ns, bytes(m.data)) for m in mcap_read.read_messages(torn)]
+        assert read == whole[:len(read)], cut
+        counts.add(len(read))
+    assert min(counts) == 0 and len(counts) > 5      # cuts before, inside and after chunks
