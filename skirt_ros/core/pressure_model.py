@@ -97,7 +97,7 @@ class PressureTrace:
         if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(p))):
             row = int(np.flatnonzero(~(np.isfinite(phi) & np.isfinite(p)))[0])
             raise ValueError(f'{source}: row {row + 1} is not finite '
-                             f'({phi[row]!r} deg, {p[row]!r} Pa)')
+                             f'({phi[row]:g} deg, {p[row]:g} Pa)')
         if np.any(np.diff(phi) <= 0.0):
             row = int(np.flatnonzero(np.diff(phi) <= 0.0)[0]) + 1
             raise ValueError(f'{source}: crank angles must increase strictly; row {row + 1} '

@@ -103,7 +103,7 @@ def test_trace_round_trips_through_csv_with_periodic_interpolation(tmp_path):
 @pytest.mark.parametrize('text, message', [
     ('0,1e5\n10,1e5\n5,1e5\n', 'increase strictly; row 3'),
     ('0,1e5\n10,-3\n', 'must be >= 0 Pa; row 2'),
-    ('0,1e5\n10,nan\n', 'row 2 is not finite'),
+    ('0,1e5\n10,nan\n', 'row 2 is not finite (10 deg, nan Pa)'),
     ('angle,pressure\n0,1e5\n', 'at least 2 rows'),
     ('0,1e5\n10,abc\n', ':2: expected two numbers'),
     ('0,1e5\n720,1e5\n', 'less than one 720 deg cycle'),
