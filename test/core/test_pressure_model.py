@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 import math
+import re
 
 import numpy as np
 import pytest
@@ -111,5 +112,5 @@ def test_trace_round_trips_through_csv_with_periodic_interpolation(tmp_path):
 def test_bad_traces_are_refused(tmp_path, text, message):
     path = tmp_path / 'bad.csv'
     path.write_text(text)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         PressureTrace.from_csv(path)
