@@ -120,6 +120,8 @@ class SkirtSolverNode(Node):
         if self.worker.solver.basis_failure:
             self.get_logger().warning(f'{self.worker.solver.basis_failure}; the step uses the '
                                       'eigenmodes of the compliance instead (slower)')
+        if self.worker.solver.basis_warning:
+            self.get_logger().warning(self.worker.solver.basis_warning)
         self._publish_status(node_status.READY)
 
     def _start_solver(self, own_process):

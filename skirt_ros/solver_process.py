@@ -93,6 +93,7 @@ class InlineSolver:
         self.simulation = simulation
         self.skirt_description = simulation.skirt_description
         self.basis_failure = simulation.basis_failure
+        self.basis_warning = simulation.basis_warning
         self.restarts = 0
         self._batches = deque()
 
@@ -139,7 +140,7 @@ def _serve(config, conn):
         conn.send(('failed', f'{type(err).__name__}: {err}'))
         return
     conn.send(('ready', (kernel_load_s, build_s, simulation.skirt_description,
-                         simulation.basis_failure)))
+                         simulation.basis_failure, simulation.basis_warning)))
     while True:
         try:
             message = conn.recv()
@@ -173,6 +174,7 @@ class ProcessSolver:
         self.model_build_s = 0.0        # Simulation.from_config: FE compliance, load basis
         self.skirt_description = ''     # the skirt model the process steps, for logs
         self.basis_failure = ''         # why it steps without the load basis ('' if not)
+        self.basis_warning = ''         # Simulation.basis_warning of the process's model
         self._settings = {}
         self._batches = deque()
         self._context = multiprocessing.get_context('spawn')
@@ -192,7 +194,7 @@ class ProcessSolver:
             self._process.join(1.0)
             raise SolverProcessError(f'the solver process did not start: {info}')
         self.kernel_load_s, self.model_build_s, self.skirt_description, \
-            self.basis_failure = info
+            self.basis_failure, self.basis_warning = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
         for requests, with_film in self._batches:

@@ -45,6 +45,10 @@ RECOVERY = ((1, TRUST_RATIO, False), (2, TRUST_RATIO, False), (4, TRUST_RATIO, F
             (8, TRUST_RATIO, False), (8, RECOVERY_TRUST_RATIO, False),
             (8, RECOVERY_TRUST_RATIO, True))
 
+# A load basis whose error on its own training loads exceeds this share of the radial
+# clearance is named in a warning (Simulation.basis_warning): a log line, not a limit.
+BASIS_WARNING_CLEARANCE_FRACTION = 0.1
+
 # Work done by a Simulation so far (Simulation.solver_work): band LU factorisations
 # (both lands), exact solves of both lands, sub-steps.
 SolverWork = namedtuple('SolverWork', ['factorizations', 'land_solves', 'substeps'])
@@ -156,6 +160,23 @@ class Simulation:
                 logging.getLogger('skirt_ros').warning(
                     '%s; stepping with the eigenmodes instead', err)
         return sim
+
+    @property
+    def basis_warning(self):
+        """
+        Return a warning if the load basis misses much of its training deformation, else ''.
+
+        Much: more than BASIS_WARNING_CLEARANCE_FRACTION of the radial clearance, where
+        the film itself would move by a tenth of its scale (the default design: 5.7 %).
+        """
+        error = getattr(self.compliance, 'training_error_m', None)
+        clearance = self.config.piston.radial_clearance_m
+        if error is None or error <= BASIS_WARNING_CLEARANCE_FRACTION * clearance:
+            return ''
+        return (f'the load basis ({self.config.elastic.load_modes} elastic.load_modes) misses '
+                f'up to {1e6 * error:.2f} um of the deformation of its own training loads, '
+                f'{100 * error / clearance:.0f} % of the radial clearance: more '
+                'elastic.load_modes (or 0, the eigenmodes) bring it down, at a cost per step')
 
     @property
     def skirt_description(self):

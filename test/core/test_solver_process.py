@@ -174,3 +174,27 @@ def test_the_process_reports_the_skirt_model_it_steps_and_a_failed_basis(tmp_pat
         assert solver.model_build_s > 0.0
     finally:
         solver.close()
+
+
+def test_the_process_reports_a_load_basis_that_misses_much_of_its_training_deformation(
+        tmp_path):
+    # Three load modes on the coarse grid miss 44 % of the clearance on their own loads.
+    cfg = SimConfig.from_flat({
+        'grid.n_axial': 10, 'grid.n_circumferential': 4, 'solver.step_deg': 10.0,
+        'solver.firing_window_deg': [], 'elastic.load_basis_speeds_rpm': [],
+        'elastic.load_modes': 3, 'elastic.cache_dir': str(tmp_path)})
+    inline = Simulation.from_config(cfg)
+    share = inline.compliance.training_error_m / cfg.piston.radial_clearance_m
+    assert share > 0.1
+    assert (f'misses up to {1e6 * inline.compliance.training_error_m:.2f} um of the '
+            f'deformation of its own training loads, {100 * share:.0f} % of the radial '
+            'clearance') in inline.basis_warning
+    solver = ProcessSolver(cfg)
+    try:
+        assert solver.basis_warning == inline.basis_warning
+    finally:
+        solver.close()
+    # Six modes miss 9 % of it: no warning.
+    six = Simulation.from_config(cfg.updated({'elastic.load_modes': 6}))
+    assert six.compliance.training_error_m < 0.1 * cfg.piston.radial_clearance_m
+    assert six.basis_warning == ''
