@@ -84,16 +84,26 @@ def _flatten(tree, prefix, out):
     return out
 
 
-def load_params(path=None, node_name='skirt_solver'):
-    """Return the flat {dotted key: value} dict of "/**" merged with node_name's section."""
+def load_params(path=None, node_name='skirt_solver', require_section=False):
+    """
+    Return the flat {dotted key: value} dict of "/**" merged with node_name's section.
+
+    require_section: refuse a file with neither section (empty, or written for another
+    node), whose values would silently apply to nothing: `skirt --config` does.
+    """
     path = Path(path) if path is not None else default_config_dir() / 'skirt.yaml'
     doc = _read_yaml(path)
-    if doc is None:
+    if doc is None and not require_section:
         return {}
-    if not isinstance(doc, dict):
+    if doc is not None and not isinstance(doc, dict):
         raise ConfigError(f'{path}: a params file must map node names to sections')
+    sections = ('/**', node_name, '/' + node_name.lstrip('/'))
+    if require_section and not any(section in (doc or {}) for section in sections):
+        found = f'its sections: {", ".join(map(str, doc))}' if doc else 'it is empty'
+        raise ConfigError(f'{path}: no {node_name!r} or "/**" section ({found}), so none of '
+                          'its values would apply')
     flat = {}
-    for section in ('/**', node_name, '/' + node_name.lstrip('/')):
+    for section in sections:
         if section not in doc:
             continue
         body = doc[section]
@@ -159,5 +169,6 @@ def apply_overrides(flat, overrides):
 
 def load_sim_config(path=None, overrides=(), oils_path=None, node_name='skirt_solver'):
     """Load, override and validate: the SimConfig of a params file (default: packaged)."""
-    flat = apply_overrides(load_params(path, node_name), overrides)
+    flat = apply_overrides(load_params(path, node_name, require_section=path is not None),
+                           overrides)
     return SimConfig.from_flat(flat, load_oils(oils_path))

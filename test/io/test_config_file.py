@@ -96,3 +96,21 @@ def test_custom_oils_file_sets_the_oil_choices(tmp_path):
     assert cfg.oil.vogel.density_kg_m3 == 870.0
     with pytest.raises(ConfigError, match='must be one of MY-OIL, custom'):
         load_sim_config(oils_path=oils)
+
+
+def test_a_config_file_with_no_section_for_the_solver_is_refused(tmp_path):
+    """Empty, or written for another node: none of its values would apply, so say so."""
+    empty = tmp_path / 'empty.yaml'
+    empty.write_text('')
+    other = tmp_path / 'other.yaml'
+    other.write_text('skirt_node:\n  ros__parameters:\n    grid.n_axial: 12\n')
+    with pytest.raises(ConfigError, match=r'empty.yaml: no .skirt_solver. or "/\*\*" '
+                                          r'section \(it is empty\)'):
+        load_sim_config(empty)
+    with pytest.raises(ConfigError, match=r'other.yaml: no .skirt_solver. or "/\*\*" section '
+                                          r'\(its sections: skirt_node\), so none'):
+        load_sim_config(other)
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text('/**:\n  ros__parameters:\n    grid.n_axial: 12\n')
+    assert load_sim_config(shared).grid.n_axial == 12
+    assert load_params(empty) == {}           # the node's own reading follows rcl: no error
