@@ -48,6 +48,21 @@ def _case(args):
     return row
 
 
+def _factors(text, option, whole=False):
+    """Return the comma-separated numbers of an option, each > 0 (whole: integers)."""
+    values = []
+    for part in text.split(','):
+        try:
+            value = float(part)
+        except ValueError:
+            value = float('nan')
+        if not value > 0 or (whole and value != int(value)):
+            kind = 'an integer >= 1' if whole else 'a number > 0'
+            raise ValueError(f'{option} {text!r}: {part.strip()!r} is not {kind}')
+        values.append(value)
+    return values
+
+
 def _grid_case(base, pressure, f_axial, f_circ, study):
     """(config, pressure, label, study) of the base grid refined by f_axial x f_circ."""
     na = max(4, int(round(base.grid.n_axial * f_axial)))
@@ -105,9 +120,9 @@ def run(args):
         return 2
     base, pressure = case
     try:
-        grid_factors = [float(x) for x in args.grid_factors.split(',')]
-        circumferential = [float(x) for x in args.circumferential_factors.split(',')]
-        substeps = [int(x) for x in args.substeps.split(',')]
+        grid_factors = _factors(args.grid_factors, '--grid-factors')
+        circumferential = _factors(args.circumferential_factors, '--circumferential-factors')
+        substeps = [int(x) for x in _factors(args.substeps, '--substeps', whole=True)]
         cases = _cases(base, pressure, grid_factors, circumferential, substeps)
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt convergence: {err}', file=sys.stderr)

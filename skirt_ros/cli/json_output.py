@@ -13,19 +13,24 @@ import tempfile
 STDOUT = '-'
 
 
-def check_json_path(path):
-    """Return None if path (or '-') can be written, else the one-line reason."""
-    if path is None or path == STDOUT:
+def check_output_path(path, option):
+    """Return None if a file can be written at path, else the one-line reason naming option."""
+    if path is None:
         return None
     if os.path.isdir(path):
-        return f'--json {path}: is a directory'
+        return f'{option} {path}: is a directory'
     folder = os.path.dirname(os.path.abspath(path))
     try:
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as err:
-        return f'--json {path}: cannot write in {folder} ({err.strerror or err})'
+        return f'{option} {path}: cannot write in {folder} ({err.strerror or err})'
     return None
+
+
+def check_json_path(path):
+    """Return None if path (or '-') can be written, else the one-line reason."""
+    return None if path == STDOUT else check_output_path(path, '--json')
 
 
 def write_json(path, data):

@@ -4,7 +4,7 @@ import argparse
 import contextlib
 import sys
 
-from skirt_ros.cli.json_output import check_json_path, STDOUT, write_json
+from skirt_ros.cli.json_output import check_json_path, check_output_path, STDOUT, write_json
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.pressure_model import CylinderPressureModel, PressureTrace
 from skirt_ros.core.pressure_model import trace_unit_warnings
@@ -123,7 +123,11 @@ def check_arguments(args):
         return '--mcap needs --input (a recorded log to run on)'
     if args.rerun_target and args.rerun == 'off':
         return '--rerun-target needs --rerun save, serve or connect'
-    return check_json_path(args.json)
+    # Before the run, not after it: an output that cannot be written loses the run.
+    return (check_output_path(args.mcap, '--mcap')
+            or (check_output_path(args.rerun_target, '--rerun-target')
+                if args.rerun == 'save' else None)
+            or check_json_path(args.json))
 
 
 class ConsoleSink(Sink):
