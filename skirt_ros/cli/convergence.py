@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 import sys
 
 from skirt_ros.cli.json_output import check_json_path, write_json
+from skirt_ros.cli.number_lists import number_list
 from skirt_ros.cli.sim import add_config_arguments, integer_at_least, load_case
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.runner import run_cycles
@@ -51,14 +52,10 @@ def _case(args):
 def _factors(text, option, whole=False):
     """Return the comma-separated numbers of an option, each > 0 (whole: integers)."""
     values = []
-    for part in text.split(','):
-        try:
-            value = float(part)
-        except ValueError:
-            value = float('nan')
+    for part, value in number_list(text):
         if not value > 0 or (whole and value != int(value)):
             kind = 'an integer >= 1' if whole else 'a number > 0'
-            raise ValueError(f'{option} {text!r}: {part.strip()!r} is not {kind}')
+            raise ValueError(f'{option} {text!r}: {part!r} is not {kind}')
         values.append(value)
     return values
 

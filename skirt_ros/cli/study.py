@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from skirt_ros.cli.number_lists import number_list
 from skirt_ros.cli.sim import add_config_arguments, config_from_args, pressure_from_args
 from skirt_ros.core.config import ConfigError
 from skirt_ros.io.config_file import load_oils, parse_override
@@ -109,14 +110,10 @@ def parse_oils(text, known):
 def parse_numbers(text, option, low, high, high_open=False):
     """Return the distinct numbers of a comma-separated list, each in [low, high]."""
     values = []
-    for part in text.split(','):
-        try:
-            value = float(part)
-        except ValueError:
-            value = float('nan')
+    for part, value in number_list(text):
         if not (low <= value <= high) or (high_open and value == high):
             end = ')' if high_open else ']'
-            raise UsageError(f'{option} {text!r}: {part.strip()!r} is not a number in '
+            raise UsageError(f'{option} {text!r}: {part!r} is not a number in '
                              f'[{low:g}, {high:g}{end}')
         values.append(value)
     if len(set(values)) != len(values):
