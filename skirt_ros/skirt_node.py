@@ -38,7 +38,6 @@ from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
-from skirt_ros.core.simulation import Simulation
 from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
 from skirt_ros.io.config_file import default_config_dir
@@ -47,7 +46,8 @@ from skirt_ros.node_params import command_line_overrides, declare, init_ros
 from skirt_ros.node_params import SOLVER_NODE_PARAMETERS
 from skirt_ros.node_params import unknown_parameter_warnings
 from skirt_ros.qos import DIAGNOSTICS_QOS
-from skirt_ros.solver_process import InlineSolver, ProcessSolver, SolverProcessError
+from skirt_ros.solver_process import build_simulation, InlineSolver, ProcessSolver
+from skirt_ros.solver_process import SolverProcessError
 from skirt_ros.solver_worker import SolverWorker
 from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConfig, StepQueue
 
@@ -117,9 +117,10 @@ class SkirtSolverNode(Node):
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
             f'oil {self.config.oil.name}, {self.worker.solver.skirt_description}')
-        if self.worker.solver.basis_failure:
-            self.get_logger().warning(f'{self.worker.solver.basis_failure}; the step uses the '
-                                      'eigenmodes of the compliance instead (slower)')
+        # What the model's build logged (a failed load basis: it steps with the
+        # eigenmodes), once and in rosout, wherever the solver runs.
+        for line in self.worker.solver.model_warnings:
+            self.get_logger().warning(line)
         if self.worker.solver.basis_warning:
             self.get_logger().warning(self.worker.solver.basis_warning)
         self._publish_status(node_status.READY)
@@ -140,9 +141,9 @@ class SkirtSolverNode(Node):
             return solver
         seconds = load_kernels()
         t0 = time.perf_counter()
-        simulation = Simulation.from_config(self.config)
+        simulation, model_warnings = build_simulation(self.config)
         self._log_solver_ready(seconds, time.perf_counter() - t0, 'the node')
-        return InlineSolver(simulation)
+        return InlineSolver(simulation, model_warnings)
 
     def _log_solver_ready(self, kernel_load_s, model_build_s, where):
         # A design's first start builds its FE compliance and trains its load basis

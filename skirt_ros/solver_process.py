@@ -11,6 +11,7 @@ made by the same function (solve_request), so the node behaves the same either w
 """
 
 from collections import deque, namedtuple
+import logging
 import multiprocessing
 import signal
 import time
@@ -51,6 +52,37 @@ def solve_request(simulation, request):
     return StepOutcome(result, summary, gap, time.perf_counter() - t0, '')
 
 
+class _Lines(logging.Handler):
+    """Keep the messages of warnings logged while a model is built."""
+
+    def __init__(self, lines):
+        super().__init__(logging.WARNING)
+        self.lines = lines
+
+    def emit(self, record):
+        self.lines.append(record.getMessage())
+
+
+def build_simulation(config):
+    """
+    Return Simulation.from_config(config) and the warnings its build logged, as lines.
+
+    The node reports them once, in its own log (rosout), instead of a child process's
+    stderr as well (a failed load basis, a rebuilt FE compliance).
+    """
+    from skirt_ros.core.simulation import Simulation
+    lines = []
+    handler, log = _Lines(lines), logging.getLogger('skirt_ros')
+    log.addHandler(handler)
+    propagate, log.propagate = log.propagate, False
+    try:
+        simulation = Simulation.from_config(config)
+    finally:
+        log.removeHandler(handler)
+        log.propagate = propagate
+    return simulation, lines
+
+
 def apply_setting(simulation, name, value):
     """Apply a run-time setting between two steps: 'oil' or 'boundary_friction_coefficient'."""
     getattr(simulation, f'set_{name}')(value)
@@ -88,9 +120,10 @@ class InlineSolver:
     StepOutcomes: the interface of ProcessSolver, where the two overlap in time.
     """
 
-    def __init__(self, simulation):
-        """Step this Simulation."""
+    def __init__(self, simulation, model_warnings=()):
+        """Step this Simulation; model_warnings: those of its build (build_simulation)."""
         self.simulation = simulation
+        self.model_warnings = list(model_warnings)
         self.skirt_description = simulation.skirt_description
         self.basis_failure = simulation.basis_failure
         self.basis_warning = simulation.basis_warning
@@ -131,16 +164,15 @@ def _serve(config, conn):
     # profile's deep port (dds_profile), not through the solver's priority.
     try:
         from skirt_ros.core.compile_kernels import load_kernels
-        from skirt_ros.core.simulation import Simulation
         kernel_load_s = load_kernels()
         t0 = time.perf_counter()
-        simulation = Simulation.from_config(config)
+        simulation, model_warnings = build_simulation(config)
         build_s = time.perf_counter() - t0
     except Exception as err:  # noqa: B902 reported to the node, which refuses to start
         conn.send(('failed', f'{type(err).__name__}: {err}'))
         return
     conn.send(('ready', (kernel_load_s, build_s, simulation.skirt_description,
-                         simulation.basis_failure, simulation.basis_warning)))
+                         simulation.basis_failure, simulation.basis_warning, model_warnings)))
     while True:
         try:
             message = conn.recv()
@@ -175,6 +207,7 @@ class ProcessSolver:
         self.skirt_description = ''     # the skirt model the process steps, for logs
         self.basis_failure = ''         # why it steps without the load basis ('' if not)
         self.basis_warning = ''         # Simulation.basis_warning of the process's model
+        self.model_warnings = []        # what its build logged (build_simulation)
         self._settings = {}
         self._batches = deque()
         self._context = multiprocessing.get_context('spawn')
@@ -194,7 +227,7 @@ class ProcessSolver:
             self._process.join(1.0)
             raise SolverProcessError(f'the solver process did not start: {info}')
         self.kernel_load_s, self.model_build_s, self.skirt_description, \
-            self.basis_failure, self.basis_warning = info
+            self.basis_failure, self.basis_warning, self.model_warnings = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
         for requests, with_film in self._batches:

@@ -11,7 +11,7 @@ from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.results import FIELD_ARRAY_NAMES, pack_step_result, StepResult
 from skirt_ros.core.results import unpack_step_result
 from skirt_ros.core.simulation import Simulation
-from skirt_ros.solver_process import InlineSolver, ProcessSolver
+from skirt_ros.solver_process import build_simulation, InlineSolver, ProcessSolver
 from skirt_ros.stepping import StepRequest
 
 CONFIG = SimConfig.from_flat({'grid.n_axial': 10, 'grid.n_circumferential': 6,
@@ -155,7 +155,7 @@ def test_a_killed_process_is_replaced_and_only_its_batch_is_lost(process_solver)
                for a, b in zip(process_solver.collect(), fresh.collect()))
 
 
-def test_the_process_reports_the_skirt_model_it_steps_and_a_failed_basis(tmp_path):
+def test_the_process_reports_the_skirt_model_it_steps_and_a_failed_basis(tmp_path, capsys):
     # One coupled iteration with tolerances no step meets: the load basis cannot be
     # trained, so the process steps with the eigenmodes and must say so to the node.
     cfg = SimConfig.from_flat({
@@ -164,11 +164,15 @@ def test_the_process_reports_the_skirt_model_it_steps_and_a_failed_basis(tmp_pat
         'elastic.load_modes': 6, 'elastic.cache_dir': str(tmp_path),
         'solver.max_iterations': 1, 'solver.eccentricity_tolerance': 1e-12,
         'solver.pressure_tolerance': 1e-12})
-    inline = Simulation.from_config(cfg)
+    inline, lines = build_simulation(cfg)
     assert inline.basis_failure
+    # The build's warning is kept for the node to log once, not printed on stderr too.
+    assert lines == [f'{inline.basis_failure}; stepping with the eigenmodes instead']
+    assert capsys.readouterr().err == ''
     solver = ProcessSolver(cfg)
     try:
         assert solver.basis_failure == inline.basis_failure
+        assert solver.model_warnings == lines
         assert solver.skirt_description == inline.skirt_description
         assert 'not the load basis' in solver.skirt_description
         assert solver.model_build_s > 0.0
