@@ -265,7 +265,7 @@ def _in_range(param, value):
     return low_ok and high_ok
 
 
-def _check_value(param, value):
+def check_value(param, value):
     """Return value typed as param.value_type, or raise ConfigError naming the key and range."""
     head = f'{param.key} = {value!r}: must be'
     rng = param.range_text()
@@ -305,9 +305,6 @@ def _check_value(param, value):
     return value
 
 
-check_value = _check_value   # for the nodes' own parameter tables (node_params.declare)
-
-
 def _refuse_unknown(keys, known):
     for key in keys:
         if key not in known:
@@ -327,7 +324,7 @@ def validated_values(flat, prefix='', oils=None):
     known = [p.key for p in PARAMETERS if p.key.startswith(prefix)]
     _refuse_unknown([k for k in flat if k.startswith(prefix)], known)
     params = {**PARAMETER_BY_KEY, 'oil.name': oil_name_parameter(oils)}
-    return {k: _check_value(params[k], flat.get(k, DEFAULTS[k])) for k in known}
+    return {k: check_value(params[k], flat.get(k, DEFAULTS[k])) for k in known}
 
 
 def _section(values, prefix):
