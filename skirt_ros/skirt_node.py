@@ -117,12 +117,10 @@ class SkirtSolverNode(Node):
             f'stepping every {self.config.solver.step_deg:g} deg on a '
             f'{self.config.grid.n_axial}x{self.config.grid.n_circumferential} grid per land, '
             f'oil {self.config.oil.name}, {self.worker.solver.skirt_description}')
-        # What the model's build logged (a failed load basis: it steps with the
-        # eigenmodes), once and in rosout, wherever the solver runs.
+        # What the model's build logged (a failed or poor load basis), once and in
+        # rosout, wherever the solver runs.
         for line in self.worker.solver.model_warnings:
             self.get_logger().warning(line)
-        if self.worker.solver.basis_warning:
-            self.get_logger().warning(self.worker.solver.basis_warning)
         self._publish_status(node_status.READY)
 
     def _start_solver(self, own_process):

@@ -68,7 +68,7 @@ def build_simulation(config):
     Return Simulation.from_config(config) and the warnings its build logged, as lines.
 
     The node reports them once, in its own log (rosout), instead of a child process's
-    stderr as well (a failed load basis, a rebuilt FE compliance).
+    stderr as well (a failed or poor load basis, a rebuilt FE compliance).
     """
     from skirt_ros.core.simulation import Simulation
     lines = []
@@ -126,7 +126,6 @@ class InlineSolver:
         self.model_warnings = list(model_warnings)
         self.skirt_description = simulation.skirt_description
         self.basis_failure = simulation.basis_failure
-        self.basis_warning = simulation.basis_warning
         self.restarts = 0
         self._batches = deque()
 
@@ -172,7 +171,7 @@ def _serve(config, conn):
         conn.send(('failed', f'{type(err).__name__}: {err}'))
         return
     conn.send(('ready', (kernel_load_s, build_s, simulation.skirt_description,
-                         simulation.basis_failure, simulation.basis_warning, model_warnings)))
+                         simulation.basis_failure, model_warnings)))
     while True:
         try:
             message = conn.recv()
@@ -206,7 +205,6 @@ class ProcessSolver:
         self.model_build_s = 0.0        # Simulation.from_config: FE compliance, load basis
         self.skirt_description = ''     # the skirt model the process steps, for logs
         self.basis_failure = ''         # why it steps without the load basis ('' if not)
-        self.basis_warning = ''         # Simulation.basis_warning of the process's model
         self.model_warnings = []        # what its build logged (build_simulation)
         self._settings = {}
         self._batches = deque()
@@ -227,7 +225,7 @@ class ProcessSolver:
             self._process.join(1.0)
             raise SolverProcessError(f'the solver process did not start: {info}')
         self.kernel_load_s, self.model_build_s, self.skirt_description, \
-            self.basis_failure, self.basis_warning, self.model_warnings = info
+            self.basis_failure, self.model_warnings = info
         for name, value in self._settings.items():
             self._conn.send(('set', name, value))
         for requests, with_film in self._batches:

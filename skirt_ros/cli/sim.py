@@ -191,8 +191,6 @@ def _run(args):
             return 2, None
     sinks = [ConsoleSink(config.solver.steps_per_cycle, not args.quiet), rerun]
     print(f'skirt model: {sim.skirt_description}')
-    if sim.basis_warning:
-        print(f'skirt sim: warning: {sim.basis_warning}', file=sys.stderr)
     print(TABLE_HEADER)
     try:
         if args.input:

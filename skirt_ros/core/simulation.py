@@ -159,6 +159,8 @@ class Simulation:
                 sim.basis_failure = str(err)
                 logging.getLogger('skirt_ros').warning(
                     '%s; stepping with the eigenmodes instead', err)
+        if sim.basis_warning:   # logged like the failure: stderr, or the node's rosout
+            logging.getLogger('skirt_ros').warning('%s', sim.basis_warning)
         return sim
 
     @property

@@ -187,15 +187,16 @@ def test_the_process_reports_a_load_basis_that_misses_much_of_its_training_defor
         'grid.n_axial': 10, 'grid.n_circumferential': 4, 'solver.step_deg': 10.0,
         'solver.firing_window_deg': [], 'elastic.load_basis_speeds_rpm': [],
         'elastic.load_modes': 3, 'elastic.cache_dir': str(tmp_path)})
-    inline = Simulation.from_config(cfg)
+    inline, lines = build_simulation(cfg)
     share = inline.compliance.training_error_m / cfg.piston.radial_clearance_m
     assert share > 0.1
     assert (f'misses up to {1e6 * inline.compliance.training_error_m:.2f} um of the '
             f'deformation of its own training loads, {100 * share:.0f} % of the radial '
             'clearance') in inline.basis_warning
+    assert lines == [inline.basis_warning]      # logged once, for the node to report
     solver = ProcessSolver(cfg)
     try:
-        assert solver.basis_warning == inline.basis_warning
+        assert solver.model_warnings == lines
     finally:
         solver.close()
     # Six modes miss 9 % of it: no warning.
