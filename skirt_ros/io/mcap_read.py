@@ -4,9 +4,14 @@ Read MCAP logs: ours and those of `ros2 bag record -s mcap` (file or bag directo
 A finished file is read through its summary (indexed, in log-time order). A file
 without a usable summary (the writer was killed) is scanned record by record up to
 the last complete one; `LogReader.truncated` then says whether a torn tail was cut.
+What that scan finds besides the messages (topics, counts, metadata, the torn tail) is
+kept per file for the process, so reading a killed log's topics, its messages and
+whether it was finished scans it twice, not once per question.
 `recover(src, dst)` rewrites such a file as a finished one.
 """
 
+from collections import OrderedDict
+import copy
 from dataclasses import dataclass
 import importlib
 import os
@@ -92,6 +97,24 @@ def _topic_info(channel, schema):
                      channel.metadata.get('topic_type_hash', ''))
 
 
+# What the scan of an unfinished file found, by the file's identity (_file_key): a long
+# killed log costs about 14 us per record to scan (2026-12-18), and `skirt sim --input`
+# asked for its topics, then its messages, then whether it was finished.
+_SCANNED = OrderedDict()
+_SCANNED_MAX_FILES = 16
+# Bytes of a file's end in its identity: a file rewritten in place, to the same size within
+# one tick of its modification time, is still told apart by its torn tail.
+_KEY_TAIL_BYTES = 4096
+
+
+def _file_key(file, path):
+    """Return the identity of an open file: path, inode, size, modification time, tail."""
+    stat = os.fstat(file.fileno())
+    file.seek(max(0, stat.st_size - _KEY_TAIL_BYTES))
+    return (os.path.realpath(path), stat.st_dev, stat.st_ino, stat.st_size,
+            stat.st_mtime_ns, file.read(_KEY_TAIL_BYTES))
+
+
 class LogReader:
     """Topics, metadata and messages of one MCAP file (ros2 profile)."""
 
@@ -121,8 +144,7 @@ class LogReader:
         if self._summary is not None:
             self._read_finished()
         else:
-            for _ in self._scan():
-                pass
+            self._read_unfinished()
 
     def close(self):
         """Close the file."""
@@ -148,6 +170,24 @@ class LogReader:
         for record in reader.iter_metadata():
             self.metadata[record.name] = dict(record.metadata)
         self._check_profile()
+
+    def _read_unfinished(self):
+        """Topics, metadata and truncated of an unfinished file: one scan per process."""
+        key = _file_key(self._file, self.path)
+        found = _SCANNED.get(key)
+        if found is None:
+            for _ in self._scan():
+                pass
+            found = (self.header_profile, self.topics, self.metadata, self.truncated)
+            _SCANNED[key] = copy.deepcopy(found)
+            while len(_SCANNED) > _SCANNED_MAX_FILES:
+                _SCANNED.popitem(last=False)
+        else:
+            _SCANNED.move_to_end(key)
+            # Copies: callers change what they get (read_topics adds up counts).
+            self.header_profile, self.topics, self.metadata, self.truncated = \
+                copy.deepcopy(found)
+            self._check_profile()
 
     def _check_profile(self):
         if self.header_profile != 'ros2':

@@ -1,6 +1,7 @@
 """io.offline: a run on recorded inputs equals driving the Simulation directly."""
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -150,6 +151,53 @@ def test_an_unfinished_input_log_is_read_to_its_last_whole_record_and_named(
         args += ['--set', override]
     assert main(args) == 0
     assert f'skirt sim: warning: --input {lines[0]}' in capsys.readouterr().err
+
+
+def test_a_killed_log_is_scanned_once_for_its_topics_and_once_for_its_messages(
+        input_log, tmp_path, monkeypatch):
+    """`skirt sim --input` asks a killed log its topics, messages and whether it ended: 2 scans."""
+    path, _ = input_log
+    data = path.read_bytes()
+    torn = tmp_path / 'torn.mcap'
+    torn.write_bytes(data[:len(data) * 3 // 4])
+    scans = []
+
+    class CountingStreamReader(mcap_read.StreamReader):
+
+        def __init__(self, *args, **kwargs):
+            scans.append(1)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(mcap_read, 'StreamReader', CountingStreamReader)
+    topics = mcap_read.read_topics(torn)
+    read = [m.topic for m in mcap_read.read_messages(torn)]
+    lines = mcap_read.unfinished_warnings(torn)
+    assert len(scans) == 2
+    # What the kept scan tells equals what the messages read say.
+    assert {t: i.message_count for t, i in topics.items()} == {
+        t: read.count(t) for t in set(read)}
+    assert f'{len(read)} messages' in lines[0]
+    # read_topics adds up counts over a bag's files: the kept scan is not changed by it.
+    topics[offline.CRANK_TOPIC].message_count += 1000
+    assert mcap_read.read_topics(torn)[offline.CRANK_TOPIC].message_count == read.count(
+        offline.CRANK_TOPIC)
+    assert len(scans) == 2
+
+
+def test_a_killed_log_rewritten_to_the_same_size_and_time_is_scanned_afresh(input_log,
+                                                                            tmp_path):
+    """The kept scan is the file's: other bytes at the same path, size and mtime are read anew."""
+    path, _ = input_log
+    data = path.read_bytes()
+    torn = tmp_path / 'torn.mcap'
+    size = len(data) * 3 // 4
+    torn.write_bytes(data[:size])
+    stamp = torn.stat().st_mtime_ns
+    first = sum(i.message_count for i in mcap_read.read_topics(torn).values())
+    torn.write_bytes(data[:size // 2] + bytes(size - size // 2))
+    os.utime(torn, ns=(stamp, stamp))
+    second = sum(i.message_count for i in mcap_read.read_topics(torn).values())
+    assert second == sum(1 for _ in mcap_read.read_messages(torn)) < first
 
 
 def test_a_log_cut_at_any_byte_reads_as_a_prefix_of_its_messages(input_log, tmp_path):
