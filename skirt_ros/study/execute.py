@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from skirt_ros.core.config import ConfigError
 from skirt_ros.core.results import STATE_SCALAR_NAMES
 from skirt_ros.core.runner import run_cycles
 from skirt_ros.core.simulation import Simulation
@@ -284,8 +285,21 @@ def run_cases(cases, *, jobs=1, scheduler=None, cache=None, progress=None, pool=
             own_pool.close()
     progress.close()
     if failures:
-        raise StudyError(f'{len(failures)} of {len(cases)} cases failed: ' + '; '.join(failures))
+        raise StudyError(f'{len(failures)} of {len(cases)} cases failed: '
+                         + _grouped(failures))
     return results
+
+
+def _grouped(failures):
+    """
+    Return (label, why) failures as one text, each reason once with all its cases' labels.
+
+    A configuration every case shares fails them all alike (e.g. too many load modes).
+    """
+    labels = {}
+    for label, why in failures:
+        labels.setdefault(why, []).append(label)
+    return '; '.join(f'{", ".join(names)}: {why}' for why, names in labels.items())
 
 
 def _collect(backend, missing, todo, results, cache, progress, keep_failed=False):
@@ -294,7 +308,10 @@ def _collect(backend, missing, todo, results, cache, progress, keep_failed=False
     for k, result, error in backend:
         case = missing[k]
         if error is not None:
-            failures.append(f'{case.label}: {type(error).__name__}: {error}')
+            # A bad value is the user's, named as every command names it; others are bugs.
+            why = str(error) if isinstance(error, ConfigError) else \
+                f'{type(error).__name__}: {error}'
+            failures.append((case.label, why))
             progress.done(case.label, failed=True)
             continue
         if result.failure_reason:   # the solver failed clearly: reported, never cached
@@ -304,7 +321,7 @@ def _collect(backend, missing, todo, results, cache, progress, keep_failed=False
                                  '(kept, not physical)\n')
                 results[todo[k]] = result
             else:
-                failures.append(f'{case.label}: solver failed: {result.failure_reason}')
+                failures.append((case.label, f'solver failed: {result.failure_reason}'))
             continue
         if result.key != case.key():
             # The worker hashed other code (a Dask worker with another skirt_ros): its

@@ -243,3 +243,42 @@ def test_more_load_modes_than_the_training_loads_carry_are_refused_naming_the_mo
     assert err.strip() == (f'skirt sim: elastic.load_modes = {independent + 1}: must be in '
                            f'[0, {independent}] for this design, the independent load '
                            'patterns of its training cycles')
+
+
+def test_another_number_of_load_modes_reuses_the_training_loads(tmp_path, monkeypatch):
+    """The training cycles are run once per design: any load_modes is cut from their loads."""
+    from skirt_ros.core.elastic import load_basis
+    runs = []
+    real = load_basis.training_loads_n
+
+    def counted(*args):
+        runs.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(load_basis, 'training_loads_n', counted)
+    base = {**FLAT, 'elastic.cache_dir': str(tmp_path)}
+    six = Simulation.from_config(SimConfig.from_flat({**base, 'elastic.load_modes': 6}))
+    four = Simulation.from_config(SimConfig.from_flat({**base, 'elastic.load_modes': 4}))
+    assert len(runs) == 1
+    assert len(list(tmp_path.glob(f'{load_basis.TRAINING_LOADS_PREFIX}_*.npz'))) == 1
+    assert len(list(tmp_path.glob(f'{LOAD_BASIS_PREFIX}_*.npz'))) == 2
+    # Cut from the stored loads, the 4 modes are those made from loads trained afresh.
+    fresh_dir = tmp_path / 'fresh'
+    fresh = Simulation.from_config(SimConfig.from_flat(
+        {**base, 'elastic.load_modes': 4, 'elastic.cache_dir': str(fresh_dir)}))
+    assert len(runs) == 2
+    np.testing.assert_array_equal(four.compliance.eigenvectors, fresh.compliance.eigenvectors)
+    np.testing.assert_array_equal(four.compliance.eigenvalues_m_per_n,
+                                  fresh.compliance.eigenvalues_m_per_n)
+    assert four.compliance.training_error_m == fresh.compliance.training_error_m
+    assert six.compliance.rank == 6 and four.compliance.rank == 4
+    # As many modes as training steps pass the config check but not the loads' patterns
+    # (test_more_load_modes_than_the_training_loads_carry_are_refused_naming_the_most):
+    # refused again at once, untrained.
+    cfg = SimConfig.from_flat({**base, 'elastic.load_modes': 1})
+    rows = sum(c.solver.steps_per_cycle for c in load_basis.training_cases(cfg))
+    too_many = SimConfig.from_flat({**base, 'elastic.load_modes': rows})
+    for _ in range(2):
+        with pytest.raises(ConfigError, match=f'elastic.load_modes = {rows}: must be in'):
+            Simulation.from_config(too_many)
+    assert len(runs) == 2

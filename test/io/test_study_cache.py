@@ -116,6 +116,25 @@ def test_no_temporary_files_are_left_behind(tmp_path):
     assert sorted(p.suffix for p in tmp_path.iterdir()) == ['.json', '.npz']
 
 
+def test_cases_failing_alike_are_reported_once_with_their_labels(monkeypatch):
+    """A bad value shared by every case is named once, as `skirt sim` names it."""
+    from skirt_ros.core.config import ConfigError
+    cases = [make_case(rpm=rpm) for rpm in (1000.0, 2000.0, 3000.0)]
+    for case, label in zip(cases, ('a', 'b', 'c')):
+        case.label = label
+
+    def fake_run(case):
+        if case.label == 'b':
+            raise ValueError('diverged')
+        raise ConfigError('elastic.load_modes = 500: must be in [0, 365] for this design')
+
+    monkeypatch.setattr(execute, 'run_case', fake_run)
+    with pytest.raises(execute.StudyError) as err:
+        execute.run_cases(cases, jobs=1)
+    assert str(err.value) == ('3 of 3 cases failed: a, c: elastic.load_modes = 500: must be '
+                              'in [0, 365] for this design; b: ValueError: diverged')
+
+
 def test_run_cases_caches_each_result_and_reports_failed_cases(tmp_path, monkeypatch):
     good, bad = make_case(), make_case(rpm=2000.0)
     bad.label = 'SAE-30 fast'

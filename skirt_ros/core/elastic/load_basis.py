@@ -11,7 +11,9 @@ defaults' oil, liner temperatures, cylinder pressure and C_f) at the speeds of
 elastic.load_basis_speeds_rpm, plus the paper's other oils at its speed, so that
 one basis serves every oil, speed and load of one design; elastic.load_basis_case
 = configured trains on the configured case itself. The result is cached beside
-the compliance matrices, keyed by the compliance and the training case.
+the compliance matrices, keyed by the compliance and the training case; so are the
+training loads, keyed without elastic.load_modes, so that another number of modes
+(or a number refused as more than the loads carry) costs no second training.
 docs/ELASTIC.md gives its accuracy against the dense compliance.
 """
 
@@ -27,6 +29,8 @@ from skirt_ros.core.elastic.operators import LowRankCompliance, TooFewLoadPatter
 LOAD_BASIS_PREFIX = 'load_basis'
 # Beside each basis: its largest deformation error on its own training loads.
 TRAINING_ERROR_PREFIX = 'training_error'
+# The nodal loads of the training cycles, whatever the number of modes taken from them.
+TRAINING_LOADS_PREFIX = 'training_loads'
 
 # The operating conditions of a bench run: what the reference case takes from the
 # defaults. Every other key (geometry, surfaces, models, grid, solver, elastic) is
@@ -145,10 +149,12 @@ def load_basis(config, compliance, simulation_class):
     training = training_config(config)
     flat = training.to_flat()
     flat.pop('elastic.cache_dir')
-    points = [[c.oil.name, c.engine.speed_rpm] for c in training_cases(config)]
-    key = cache.cache_key({'compliance_sha256': cache._checksum(dense),
-                           'training_case': json.dumps(flat, sort_keys=True, default=str),
-                           'training_points': json.dumps(points)})
+    cases = training_cases(config)
+    points = [[c.oil.name, c.engine.speed_rpm] for c in cases]
+    what = {'compliance_sha256': cache._checksum(dense),
+            'training_case': json.dumps(flat, sort_keys=True, default=str),
+            'training_points': json.dumps(points)}
+    key = cache.cache_key(what)
     path = cache.cache_path(config.elastic.cache_dir or cache.default_cache_dir(), key,
                             prefix=LOAD_BASIS_PREFIX)
     shape = (dense.shape[0] + 1, n_modes)
@@ -160,7 +166,8 @@ def load_basis(config, compliance, simulation_class):
             fcntl.flock(lock, fcntl.LOCK_EX)
             stored, _ = cache.load_cached(path, key, shape)   # trained while we waited?
             if stored is None:
-                loads = training_loads_n(config, compliance, simulation_class)
+                loads = _training_loads(config, compliance, simulation_class, what, cases,
+                                        path.parent)
                 op = _from_training_loads(dense, loads, n_modes)
                 errors = np.array([training_error_m(dense, loads, op)])
                 cache.store(error_path, key, errors)
@@ -174,6 +181,26 @@ def load_basis(config, compliance, simulation_class):
     if errors is not None:
         op.training_error_m, op.training_deformation_m = errors[0]
     return op
+
+
+def _training_loads(config, compliance, simulation_class, what, cases, cache_dir):
+    """
+    Return training_loads_n of config, from the cache if there (keyed without load_modes).
+
+    Called under the basis's lock; the loads are stored before any basis is made from
+    them, so a number of modes refused as too many still leaves them for the next try.
+    """
+    flat = json.loads(what['training_case'])
+    flat.pop('elastic.load_modes')
+    key = cache.cache_key({**what, 'training_case': json.dumps(flat, sort_keys=True)})
+    path = cache.cache_path(cache_dir, key, prefix=TRAINING_LOADS_PREFIX)
+    n_nodes = compliance.matrix.shape[0]
+    shape = (sum(c.solver.steps_per_cycle for c in cases), n_nodes)
+    loads, _ = cache.load_cached(path, key, shape)
+    if loads is None:
+        loads = training_loads_n(config, compliance, simulation_class)
+        cache.store(path, key, loads)
+    return loads
 
 
 def _from_training_loads(dense, loads_n, n_modes):
