@@ -74,6 +74,8 @@ def solver_status(stats):
         'cycles_skipped', 'steps_skipped', 'resyncs', 'lag_s', 'last_solver_time_s',
         'not_converged', 'runaway', 'films_withheld', 'solver_errors', 'gaps_resumed',
         'steps_pressure_stale', 'solver_restarts')}
+    for key in ('input_ms_per_step', 'solver_ms_per_step'):   # of the period; nan: unknown
+        values[key] = stats.get(key, math.nan)
     values['last_failure'] = stats['last_failure']
     problems = []   # (level, text), in order of importance
     if stats['solver_errors_in_period']:
@@ -85,13 +87,35 @@ def solver_status(stats):
     if stats['runaway_in_period'] or stats['not_converged_in_period']:
         problems.append((ERROR, f'last: {stats["last_failure"]}'))
     if stats['steps_dropped_in_period']:
-        problems.append((WARN, f'falling behind: {stats["steps_dropped_in_period"]} steps '
-                               'dropped'))
+        problems.append((WARN, behind_text(stats)))
     if not problems:
         return _status('solver', OK, 'stepping' if stats['steps_solved'] else 'waiting',
                        values)
     level = max(level for level, _ in problems)
     return _status('solver', level, '; '.join(text for _, text in problems), values)
+
+
+def behind_text(stats):
+    """Say how far the solver is behind: the period's dropped steps, skipped cycles, paces."""
+    text = f'falling behind: {stats["steps_dropped_in_period"]} steps dropped'
+    skipped = stats.get('cycles_skipped_in_period', 0)
+    if skipped:
+        text += f', {skipped} cycle{"s" if skipped > 1 else ""} skipped'
+    return text + paces_text(stats)
+
+
+def paces_text(stats):
+    """
+    Return ': a step arrives every X ms, the solver takes Y ms' of the period, or ''.
+
+    The two paces tell the bench engineer by how much each step is too slow; left out
+    where the period did not measure them (nan).
+    """
+    pace_in = stats.get('input_ms_per_step', math.nan)
+    pace_solver = stats.get('solver_ms_per_step', math.nan)
+    if not (math.isfinite(pace_in) and math.isfinite(pace_solver)):
+        return ''
+    return f': a step arrives every {pace_in:.2f} ms, the solver takes {pace_solver:.2f} ms'
 
 
 def warmup_status(stats):

@@ -14,6 +14,7 @@ publishes /diagnostics and skirt/status (the startup handshake, node_status.py).
 Names are relative (skirt_ros/topics.py): a namespace moves them all.
 """
 
+import math
 import sys
 import time
 
@@ -54,6 +55,9 @@ from skirt_ros.stepping import CrankStepper, POLICY, REJECT_REASONS, StepperConf
 # One callback takes at most this many queued samples, so the other topic is served too.
 DRAIN_MAX = 256
 RUNTIME_KEYS = ('oil.', 'contact.boundary_friction_coefficient', 'film_every_n_steps')
+# The film_every_n_steps the falling-behind warning suggests: 9 in 10 elastic steps at
+# 1000 rpm against 3 in 4 with every film (README, "Real time with the elastic skirt").
+FEWER_FILMS = 10
 
 
 class SkirtSolverNode(Node):
@@ -106,7 +110,9 @@ class SkirtSolverNode(Node):
         self._rejected_total_seen = 0
         self._last_warn = {}
         self._diag = {'t': time.monotonic(), 'received': {}, 'rejected': {},
-                      'dropped': 0, 'errors': 0, 'not_converged': 0}
+                      'dropped': 0, 'errors': 0, 'not_converged': 0, 'solved': 0,
+                      'solver_time_s': 0.0, 'cycles_skipped': 0}
+        self._behind_warned_at = -1e9
         self.create_timer(s['diagnostics_period_s'], self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.worker.start()
@@ -284,6 +290,24 @@ class SkirtSolverNode(Node):
             self.get_logger().warning(f'{POLICY[reason]} ({reason}: {new} new, {count} total)')
         self._rejected_seen = dict(self.stepper.rejected)
 
+    def _warn_behind(self, stats):
+        """Say in the log (not only in /diagnostics) that whole cycles are being skipped."""
+        now = time.monotonic()
+        if not stats['steps_dropped_in_period'] or \
+                now - self._behind_warned_at < self.settings['warn_throttle_s']:
+            return
+        self._behind_warned_at = now
+        cheaper = []     # what makes a step cheaper, of what this node can still change
+        if self.sinks.film_every_n_steps < FEWER_FILMS:
+            cheaper.append(f'fewer films (film_every_n_steps:={FEWER_FILMS})')
+        if self.config.elastic.enabled:
+            cheaper.append('the rigid skirt (elastic.enabled:=false)')
+        cheaper.append('a coarser grid (docs/SOLVER.md gives its accuracy)')
+        self.get_logger().warning(
+            f'falling behind{node_diagnostics.paces_text(stats)}: {stats["steps_dropped"]} '
+            f'steps dropped, {stats["cycles_skipped"]} cycles skipped so far; '
+            f'{", ".join(cheaper)} make each step cheaper')
+
     # -- outputs (worker thread): the sinks, core/sinks.py -------------------------------
 
     def _on_solver_error(self, text):
@@ -368,6 +392,10 @@ class SkirtSolverNode(Node):
             'last_failure': self.judge.last_failure,
             'runaway_in_period': self.judge.runaway - prev.get('runaway', 0),
             'steps_dropped_in_period': self.queue.steps_dropped - prev['dropped'],
+            'cycles_skipped_in_period': self.queue.cycles_skipped - prev['cycles_skipped'],
+            'input_ms_per_step': 1e3 * self.queue.input_pace_s(),
+            'solver_ms_per_step': _solver_pace_ms(w.steps_solved - prev['solved'],
+                                                  w.solver_time_s - prev['solver_time_s']),
             'solver_errors_in_period': w.errors - prev['errors'],
             'not_converged_in_period': w.not_converged - prev['not_converged'],
             'cycles_completed': w.cycle_summaries,
@@ -378,7 +406,9 @@ class SkirtSolverNode(Node):
         }
         self._diag = {'t': now, 'received': received, 'rejected': rejected,
                       'dropped': self.queue.steps_dropped, 'errors': w.errors,
-                      'not_converged': w.not_converged, 'runaway': self.judge.runaway}
+                      'not_converged': w.not_converged, 'runaway': self.judge.runaway,
+                      'solved': w.steps_solved, 'solver_time_s': w.solver_time_s,
+                      'cycles_skipped': self.queue.cycles_skipped}
         return stats
 
     def _logging_stats(self):
@@ -398,8 +428,14 @@ class SkirtSolverNode(Node):
         stats['node_name'] = self.get_fully_qualified_name()
         msg = node_diagnostics.diagnostic_array(stats, clock.to_msg())
         self.diag_pub.publish(msg)
+        self._warn_behind(stats)
         if self.mcap is not None:
             self.mcap.write(topics.DIAGNOSTICS, msg, time.time_ns(), clock.nanoseconds)
+
+
+def _solver_pace_ms(solved, solver_time_s):
+    """Return the solver's ms per step over steps solved in solver_time_s (nan: none)."""
+    return 1e3 * solver_time_s / solved if solved else math.nan
 
 
 def spin_polling(node, poll_period_s):

@@ -41,6 +41,7 @@ class SolverWorker:
         self.errors = 0
         self.last_error = ''
         self.last_solver_time_s = 0.0
+        self.solver_time_s = 0.0        # of every step solved: the solver's pace
         self.last_stamp_ns = 0
         self.cycle_summaries = 0
         self.gaps_resumed = 0
@@ -134,6 +135,7 @@ class SolverWorker:
         result, summary = outcome.result, outcome.summary
         self.steps_pressure_stale += result.pressure_stale
         self.last_solver_time_s = outcome.solver_time_s
+        self.solver_time_s += outcome.solver_time_s
         self.steps_solved += 1
         self.not_converged += not result.converged
         if not result.converged:

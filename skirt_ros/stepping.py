@@ -48,6 +48,7 @@ from collections import Counter, deque, namedtuple
 from dataclasses import dataclass
 import math
 import threading
+import time
 
 FULL_CYCLE_DEG = 720.0
 # What happens on each bad input, as the node's warnings say it.
@@ -462,6 +463,7 @@ class StepQueue:
         self.steps_dropped = 0
         self.cycles_skipped = 0
         self._resume_at = None
+        self._puts = [0, 0.0, 0.0]    # since input_pace_s: steps put, first and last time
         self._items = deque()
         self._cond = threading.Condition()
         self._closed = False
@@ -469,6 +471,11 @@ class StepQueue:
     def put(self, request):
         """Queue request, or drop it while skipping (see the class docstring)."""
         with self._cond:
+            now = time.monotonic()
+            if not self._puts[0]:
+                self._puts[1] = now
+            self._puts[0] += 1
+            self._puts[2] = now
             if self._resume_at is not None:
                 if (request.step_index % self.steps_per_cycle != self._resume_at
                         or len(self._items) > self.maxsize // 2):
@@ -482,6 +489,17 @@ class StepQueue:
                 return
             self._items.append(request)
             self._cond.notify()
+
+    def input_pace_s(self):
+        """
+        Return the mean time between the steps put since the last call [s] (nan: < 2 steps).
+
+        Queued and dropped steps alike: the pace the input sets, which the solver must keep.
+        """
+        with self._cond:
+            n, first, last = self._puts
+            self._puts = [0, 0.0, 0.0]
+        return (last - first) / (n - 1) if n >= 2 else math.nan
 
     def get_batch(self, max_n, timeout_s=None):
         """Pop the oldest items, at most max_n ([] after close() or on timeout)."""

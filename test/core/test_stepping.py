@@ -1,6 +1,7 @@
 """Crank-step scheduling: step angles, stamps, pressure pairing, speed and bad input."""
 
 import math
+import time
 
 import pytest
 
@@ -262,6 +263,21 @@ def test_step_queue_skips_whole_cycles_when_full():
     assert q.steps_dropped == 24 - 4 and q.cycles_skipped == 1
     q.close()
     assert q.get_batch(10, None) == []
+
+
+def test_step_queue_measures_the_pace_of_every_step_put_queued_or_dropped():
+    q = StepQueue(2, steps_per_cycle=10)
+    assert math.isnan(q.input_pace_s())
+    t0 = time.monotonic()
+    for k in range(5):      # 2 queued, 3 dropped: the input's pace counts them all
+        q.put(StepRequest(k, 5.0 * k, k, RPM, 1e5))
+        time.sleep(0.01)
+    span = time.monotonic() - t0
+    pace = q.input_pace_s()
+    assert q.steps_dropped == 3
+    # 4 intervals of at least the 10 ms slept, within the time the loop took.
+    assert 0.01 <= pace <= span / 4
+    assert math.isnan(q.input_pace_s())       # each call measures from the last one
 
 
 # -- gaps, restarts and implausible input (issue 16) ----------------------------------------

@@ -27,6 +27,22 @@ def test_falling_behind_alone_is_a_warning():
     assert status.level == WARN and status.message == 'falling behind: 30 steps dropped'
 
 
+def test_falling_behind_names_the_skipped_cycles_and_both_paces():
+    status = nd.solver_status(solver_stats(
+        steps_dropped_in_period=150, cycles_skipped_in_period=1, input_ms_per_step=0.8333,
+        solver_ms_per_step=1.1049))
+    assert status.level == WARN
+    assert status.message == ('falling behind: 150 steps dropped, 1 cycle skipped: a step '
+                              'arrives every 0.83 ms, the solver takes 1.10 ms')
+    values = {kv.key: kv.value for kv in status.values}
+    assert (values['input_ms_per_step'], values['solver_ms_per_step']) == ('0.8333', '1.1049')
+    # A period that did not measure a pace leaves both out of the text.
+    status = nd.solver_status(solver_stats(steps_dropped_in_period=150,
+                                           cycles_skipped_in_period=2,
+                                           input_ms_per_step=math.nan))
+    assert status.message == 'falling behind: 150 steps dropped, 2 cycles skipped'
+
+
 def test_falling_behind_does_not_hide_non_convergence():
     status = nd.solver_status(solver_stats(
         steps_dropped_in_period=30, not_converged_in_period=4,
