@@ -59,20 +59,26 @@ def lock_free_domain_id():
     return reserve_domain_id(range(101, 0, -1))
 
 
-def solver_step_s(config, n_warmup=3, n_timed=6):
-    """Measure the wall time of one solver step on this machine (median of n_timed)."""
+def solver_step_s(config, n_warmup=3):
+    """
+    Measure the mean wall time of a solver step over one whole cycle on this machine.
+
+    A whole cycle, since the firing window's sub-steps make its steps cost about three
+    times the others': steps before it alone read 0.5 ms where the cycle's mean was 0.76.
+    """
     from skirt_ros.core.pressure_model import CylinderPressureModel
     from skirt_ros.core.simulation import Simulation
     sim = Simulation.from_config(config)
     model = CylinderPressureModel(config.engine, config.pressure_model)
     step = config.solver.step_deg
-    times = []
+    n_timed = config.solver.steps_per_cycle
+    t0 = 0.0
     for k in range(n_warmup + n_timed):
-        angle = (300.0 + k * step) % 720.0  # around firing TDC, the costly part
-        t0 = time.perf_counter()
+        if k == n_warmup:
+            t0 = time.perf_counter()
+        angle = (k * step) % 720.0
         sim.step(angle, model.pressure_pa(angle), config.engine.speed_rpm)
-        times.append(time.perf_counter() - t0)
-    return sorted(times[n_warmup:])[n_timed // 2]
+    return (time.perf_counter() - t0) / n_timed
 
 
 def choose_rate_factor(step_s, step_deg, rpm, margin=0.5):
@@ -163,7 +169,7 @@ def run(args):
         rate_factor = choose_rate_factor(step_s, config.solver.step_deg, args.rpm)
     else:
         rate_factor = requested_rate
-    print(f'solver: {step_s * 1e3:.1f} ms per {config.solver.step_deg:g} deg step on '
+    print(f'solver: {step_s * 1e3:.2f} ms per {config.solver.step_deg:g} deg step on '
           f'{config.grid.n_axial}x{config.grid.n_circumferential} nodes per land; real time '
           f'at {args.rpm:g} rpm needs {budget_s * 1e3:.2f} ms')
     if requested_rate is None and rate_factor < 1.0:
