@@ -100,8 +100,13 @@ def behind_text(stats):
     text = f'falling behind: {stats["steps_dropped_in_period"]} steps dropped'
     skipped = stats.get('cycles_skipped_in_period', 0)
     if skipped:
-        text += f', {skipped} cycle{"s" if skipped > 1 else ""} skipped'
+        text += f', {counted(skipped, "cycle")} skipped'
     return text + paces_text(stats)
+
+
+def counted(n, noun):
+    """Return '1 cycle', '2 cycles': n and the noun, plural unless n is 1."""
+    return f'{n} {noun}' + ('' if n == 1 else 's')
 
 
 def paces_text(stats):

@@ -304,8 +304,9 @@ class SkirtSolverNode(Node):
             cheaper.append('the rigid skirt (elastic.enabled:=false)')
         cheaper.append('a coarser grid (docs/SOLVER.md gives its accuracy)')
         self.get_logger().warning(
-            f'falling behind{node_diagnostics.paces_text(stats)}: {stats["steps_dropped"]} '
-            f'steps dropped, {stats["cycles_skipped"]} cycles skipped so far; '
+            f'falling behind{node_diagnostics.paces_text(stats)}: '
+            f'{node_diagnostics.counted(stats["steps_dropped"], "step")} dropped, '
+            f'{node_diagnostics.counted(stats["cycles_skipped"], "cycle")} skipped so far; '
             f'{", ".join(cheaper)} make each step cheaper')
 
     # -- outputs (worker thread): the sinks, core/sinks.py -------------------------------
