@@ -40,7 +40,7 @@ MAX_SET_ITERATIONS = 200
 # solves of 2 lands, each needing ~20 arrays.
 LandWork = namedtuple('LandWork', [
     'h', 'mu', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store', 'seen',
-    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'dp', 'gt', 'bb'])
+    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'gt', 'bb'])
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -55,7 +55,7 @@ def land_work(n_s, n_c, n_x):
         np.empty(grid), np.empty((4, n_s, n_c), dtype=np.bool_), np.zeros(1, dtype=np.int64),
         np.empty(n * (2 * n_c + 1)), np.empty(n), np.empty(grid),
         np.empty(grid, dtype=np.bool_), np.empty(grid, dtype=np.bool_),
-        np.empty(grid), np.empty(grid), np.empty(grid), np.empty((n_x, n_s, n_c)),
+        np.empty(grid), np.empty(grid), np.empty(grid),
         np.empty((n_s, n_c, n_x)), np.empty(n * n_x))
 
 
@@ -349,10 +349,11 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
     enter the right-hand side), numbered c fastest: a band of width n_free_c. The
     land's film h, viscosity mu [Pa s], films dh_dx and history r_hist are in work
-    (h, mu, gt, r_hist); the fields come back in work (p, theta, dp). flow: the flow
+    (h, mu, gt, r_hist); the fields come back in work (p, theta), the solution per unit
+    film in z_out[1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
     factors (flow_factors.py).
     """
-    h, mu, r_hist, p, theta, dp = work.h, work.mu, work.r_hist, work.p, work.theta, work.dp
+    h, mu, r_hist, p, theta = work.h, work.mu, work.r_hist, work.p, work.theta
     n_s, n_c = h.shape
     n_x = work.gt.shape[2]
     hh = work.hh
@@ -458,7 +459,7 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     _film_rhs_block(work.gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0,
                     j1, hh, flow)
     _solve_block(ab, nf_c, bb.reshape((n, n_x)), rhs)
-    _spread_block(bb, z_out, dp, active, p_scale, j0, j1)
+    _spread_block(bb, z_out, j0, j1)
     return OK, p_scale, n_factor
 
 
@@ -505,21 +506,18 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved,
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _spread_block(bb, z_out, dp, active, p_scale, j0, j1):
-    """Films' solutions bb (n, n_x) flat onto z_out[1:] (0 at imposed nodes) and dp."""
-    n_x, n_s, n_c = dp.shape
+def _spread_block(bb, z_out, j0, j1):
+    """Films' solutions bb (n, n_x) flat onto z_out[1:] (0 at imposed nodes)."""
+    n_x = z_out.shape[0] - 1
+    n_s = z_out.shape[1]
     nf_c = j1 - j0
     z_out[1:] = 0.0
-    dp[:, :, :] = 0.0
     ux = uint64(n_x)
     for i in range(1, n_s - 1):
         for j in range(j0, j1):
             src = uint64((i - 1) * nf_c + j - j0) * ux
             for k in range(n_x):
                 z_out[k + 1, i, j] = bb[src + uint64(k)]
-            if active[i, j]:
-                for k in range(n_x):
-                    dp[k, i, j] = bb[src + uint64(k)] * p_scale
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -602,7 +600,6 @@ def _solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
     n_x = dh_dx.shape[0]
     p = np.empty(h.shape)
     theta = np.empty(h.shape)
-    dp = np.empty((n_x,) + h.shape)
     z = np.empty((n_lands, n_x + 1, n_s, n_c))
     scales = np.empty(n_lands)
     solved = np.empty(cav.shape, dtype=np.bool_)
@@ -624,11 +621,10 @@ def _solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
             flow)
         n_factor += n_k
         if status != OK:
-            return status, p, theta, dp, z, scales, solved, n_factor
+            return status, p, theta, z, scales, solved, n_factor
         p[:, lo:hi] = work.p
         theta[:, lo:hi] = work.theta
-        dp[:, :, lo:hi] = work.dp
-    return OK, p, theta, dp, z, scales, solved, n_factor
+    return OK, p, theta, z, scales, solved, n_factor
 
 
 def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c, cav,
@@ -649,11 +645,36 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
         guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
         dx = np.zeros(n_x)
     mu_pa_s = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), h.shape))
-    status, p, theta, dp, z, scales, solved, _ = _solve_lands(
+    status, p, theta, z, scales, solved, _ = _solve_lands(
         h, dh_dx, r_hist, mu_pa_s, float(u), float(storage_per_s), float(bdf_coefficient),
         float(ds), float(dc), dirichlet_c, cav, use, guess[0], guess[1], guess[2],
         np.asarray(dx, dtype=float), land_work(n_s, n_c, dh_dx.shape[0]),
         NO_FLOW_FACTORS if flow is None else np.asarray(flow, dtype=float))
     if status != OK:
         return status, None, None, None, None
-    return OK, p, theta, dp, (z, scales, solved)
+    free = np.zeros(cav.shape, dtype=np.bool_)
+    for k in range(n_lands):
+        j0 = 1 if (dirichlet_c[k, 0] and n_c > 1) else 0
+        j1 = n_c - 1 if (dirichlet_c[k, 1] and n_c > 1) else n_c
+        free[k, 1:n_s - 1, j0:j1] = True
+    return OK, p, theta, pressure_derivatives(z, scales, solved, free), (z, scales, solved)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def pressure_derivatives(z, scales, solved, free):
+    """
+    Return dp/dx_j (n_x, n_s, n_lands * n_c) of the lands' superposition data [Pa per unit].
+
+    The pressure's part of z[k, 1 + j] times the land's scale at its active (free, not
+    cavitated) nodes, 0 elsewhere: the product _solve_land's films were scaled by.
+    """
+    n_lands, n_z, n_s, n_c = z.shape
+    dp = np.zeros((n_z - 1, n_s, n_lands * n_c))
+    for k in range(n_lands):
+        scale = scales[k]
+        for f in range(n_z - 1):
+            for i in range(n_s):
+                for j in range(n_c):
+                    if free[k, i, j] and not solved[k, i, j]:
+                        dp[f, i, k * n_c + j] = z[k, f + 1, i, j] * scale
+    return dp

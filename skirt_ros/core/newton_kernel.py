@@ -16,7 +16,7 @@ from numba import njit
 import numpy as np
 
 from skirt_ros.core.contact import contact_pressure
-from skirt_ros.core.land_kernel import _solve_lands, OK
+from skirt_ros.core.land_kernel import _solve_lands, OK, pressure_derivatives
 from skirt_ros.core.rheology import film_viscosity
 from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ratio, film_m
 from skirt_ros.core.step_kernels import load_derivatives, pressure_loads, shear_sums
@@ -117,15 +117,16 @@ def _contact(h, skirt):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
+def _load_jacobian(z, scales, dpc_dh, g, solved, case, skirt):
     """
     d(force, moment, modal forces)/d x_j of the pressure loads: film part dp_j, contact g_j.
 
     Sums only over the nodes where a derivative can be non-zero: the active nodes
-    (dp) and those in contact (dpc_dh); cavitated and imposed nodes add exact
+    (dp_j, the scaled z of the lands' superposition data, as pressure_derivatives
+    makes it) and those in contact (dpc_dh); cavitated and imposed nodes add exact
     zeros. One matrix product of the loads' weights and the films' derivatives.
     """
-    n_films = dp.shape[0]
+    n_films = g.shape[0]
     n_lands, n_s, n_c = solved.shape
     n_all = n_lands * n_c
     n_modes = case.modes.shape[0]
@@ -143,7 +144,6 @@ def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
     films = np.empty((n_live, n_films))
     n_nodes = n_s * n_all
     w_force, w_moment = skirt.w_force.reshape(n_nodes), skirt.w_moment.reshape(n_nodes)
-    dp_flat = dp.reshape(n_films, n_nodes)
     g_flat = g.reshape(g.shape[0], n_nodes)
     dpc = dpc_dh.reshape(n_nodes)
     for q in range(n_live):
@@ -152,8 +152,12 @@ def _load_jacobian(dp, dpc_dh, g, solved, case, skirt):
         weights[1, q] = w_moment[node]
         for m in range(n_modes):
             weights[2 + m, q] = case.modal_weights[m, node]
+        i, jj = node // n_all, node % n_all
+        k, j = jj // n_c, jj % n_c
+        active = skirt.land_free[k, i, j] and not solved[k, i, j]
         for f in range(n_films):
-            films[q, f] = dp_flat[f, node] + dpc[node] * g_flat[f, node]
+            dp = z[k, f + 1, i, j] * scales[k] if active else 0.0
+            films[q, f] = dp + dpc[node] * g_flat[f, node]
     return weights @ films
 
 
@@ -164,7 +168,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     h = film_m(case.h_base_m, x, dh_dx)
     mu = viscosity_pa_s(h, case)
     dx = x - guess.x if use_guess else np.zeros(x.shape[0])
-    status, p, theta, dp, z, scales, solved, n_factor = _solve_lands(
+    status, p, theta, z, scales, solved, n_factor = _solve_lands(
         h, dh_dx, case.r_hist_m, mu, case.u_liner_m_s, case.storage_per_s,
         case.bdf_coefficient,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
@@ -179,9 +183,10 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     jac = case.mass_term.copy()
     n_modes = case.modes.shape[0]
     if n_modes == 0:
+        dp = pressure_derivatives(z, scales, solved, skirt.land_free)
         jac[:2] -= load_derivatives(dp, dpc_dh, dh_dx, skirt.w_force, skirt.w_moment)
     else:   # the elastic skirt: every row in one product over the nodes that carry load
-        loads = _load_jacobian(dp, dpc_dh, dh_dx, solved, case, skirt)
+        loads = _load_jacobian(z, scales, dpc_dh, dh_dx, solved, case, skirt)
         jac[:2] -= loads[:2]
         jac[2:] = -loads[2:]
         for k in range(n_modes):

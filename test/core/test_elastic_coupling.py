@@ -93,7 +93,7 @@ def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_c
     h = sim._film(sim._state.e_m)
     films = np.ascontiguousarray(np.concatenate([sim.dh_de * 1e-4, modes]))
     cavitated = sim._state.cavitated.copy()
-    status, _, _, dp, (_, _, solved) = land_kernel.solve_lands(
+    status, _, _, dp, (z, scales, solved) = land_kernel.solve_lands(
         h, films, sim._state.content_m, np.full(h.shape, r.viscosity_pa_s), 5.0, 1.2e3, 1.5,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, cavitated,
         None, None, flow=skirt.flow_factors)
@@ -101,7 +101,7 @@ def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_c
     weights = newton_kernel.modal_weights(modes, skirt.node_area_m2)
     # Its Python source (py_func): a compiled call with this test's ModalCase would write a
     # signature naming test.core into numba's cache index of the package.
-    got = newton_kernel._load_jacobian.py_func(dp, dpc_dh, films, solved,
+    got = newton_kernel._load_jacobian.py_func(z, scales, dpc_dh, films, solved,
                                                ModalCase(modes, weights), skirt)
     every_node = (dp + dpc_dh * films).reshape(films.shape[0], -1)
     want = np.vstack([load_derivatives(dp, dpc_dh, films, skirt.w_force, skirt.w_moment),
