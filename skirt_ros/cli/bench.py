@@ -5,8 +5,10 @@ Each timed cycle is timed on its own and the figures are the median cycle
 (with the fastest and slowest), since a shared machine is noisy.
 """
 
+import datetime
 import json
 import math
+import os
 import shlex
 import statistics
 import sys
@@ -114,6 +116,9 @@ def run(args):
         'land_solves_per_step': per_step['land_solves'],
         'factorizations_per_step': per_step['factorizations'],
         'blas_threads': 1,
+        # The machine's phase beside the figures: its speed drifts about 2x within minutes.
+        'utc': datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M:%S'),
+        'load_average_1min': round(os.getloadavg()[0], 2),
     }
     text = json.dumps(figures, indent=1)
     print(text)

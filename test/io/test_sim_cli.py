@@ -1,5 +1,6 @@
 """`skirt sim` from the command line: JSON layout, bad input, offline runs on a log."""
 
+import datetime
 import json
 
 import pytest
@@ -127,3 +128,8 @@ def test_bench_json_counts_the_work_and_relates_the_times(tmp_path):
         step_engine_s * 1e3 / data['ms_per_step'], rel=1e-12)
     assert data['ms_per_step_min'] <= data['ms_per_step'] <= data['ms_per_step_max']
     assert 0.0 < data['cpu_ms_per_step_min'] <= data['cpu_ms_per_step']
+    # The machine's phase goes beside the figures: when (UTC, this minute) and how loaded.
+    when = datetime.datetime.strptime(data['utc'], '%Y-%m-%d %H:%M:%S').replace(
+        tzinfo=datetime.timezone.utc)
+    assert abs((datetime.datetime.now(datetime.timezone.utc) - when).total_seconds()) < 600
+    assert data['load_average_1min'] >= 0.0
