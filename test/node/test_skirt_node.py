@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
@@ -23,6 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField, SkirtState
 
+from skirt_ros import node_status
 from skirt_ros.core.config import resolve_oil, validated_values
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.results import STATE_SCALAR_NAMES
@@ -51,9 +52,14 @@ def ros_cmd(module, *params):
     return cmd
 
 
+# When the latest node process was started: a status heard before it is an older node's.
+STARTED = {'at': 0.0}
+
+
 def start(module, log_path, *params):
     """Start a node process; its output goes to log_path."""
     log = open(log_path, 'w')
+    STARTED['at'] = time.monotonic()
     return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
                             stderr=subprocess.STDOUT, text=True)
 
@@ -86,6 +92,9 @@ class Probe(SpunNode):
         sub(FluidPressure, '/engine/cylinder_pressure', lambda msg: None, IN_QOS)
         sub(CrankPressureBlock, '/engine/crank_pressure_block', lambda msg: None, IN_QOS)
         sub(DiagnosticArray, '/diagnostics', self.diags.append, 10)
+        self.status = (0.0, None)   # (when heard, the node's latest skirt/status)
+        sub(DiagnosticStatus, node_status.STATUS_TOPIC,
+            lambda msg: setattr(self, 'status', (time.monotonic(), msg)), node_status.STATUS_QOS)
         self.crank_pub = self.node.create_publisher(CrankAngle, '/engine/crank_angle', OUT_QOS)
         self.pressure_pub = self.node.create_publisher(
             FluidPressure, '/engine/cylinder_pressure', OUT_QOS)
@@ -93,13 +102,25 @@ class Probe(SpunNode):
             CrankPressureBlock, '/engine/crank_pressure_block', OUT_QOS)
 
     def wait_for_node_inputs(self, proc, timeout_s=120.0):
-        # the probe's own subscriptions count too: wait for the node's. The bound is
-        # generous: the node subscribes after loading its kernels and the elastic
-        # skirt's compliance, 7 s here idle and over 20 s under a full machine.
-        assert self.wait(lambda: self.crank_pub.get_subscription_count() >= 2
-                         and self.pressure_pub.get_subscription_count() >= 2
-                         and self.block_pub.get_subscription_count() >= 2, timeout_s, proc)
-        time.sleep(0.5)
+        """
+        Wait until the node started last hears the probe's inputs, both ways matched.
+
+        The probe's writers matching the node's readers (the probe's own subscriptions
+        count too) is not enough: DDS drops best-effort samples a reader has not matched
+        yet, which came tens of ms to over 0.5 s later under a full machine (a CI run lost
+        every input). The node says when its readers match, on skirt/status
+        (node_status), as the virtual engine waits for it. The bound is generous: the
+        node subscribes after loading its kernels, 7 s here idle and over 20 s loaded.
+        """
+        pubs = (self.crank_pub, self.pressure_pub, self.block_pub)
+
+        def heard():
+            when, status = self.status
+            return (all(p.get_subscription_count() >= 2 for p in pubs)
+                    and when > STARTED['at'] and node_status.inputs_matched(
+                        status, {p.topic_name: self.node.count_publishers(p.topic_name)
+                                 for p in pubs}))
+        assert self.wait(heard, timeout_s, proc)
 
     def diagnostics(self):
         """Key/values of the latest /diagnostics, by status name."""
