@@ -7,13 +7,16 @@ import sys
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
 from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 
+from skirt_ros import node_status
 from skirt_ros.core.config import EngineConfig, PressureModelConfig
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.io.config_file import load_params
@@ -41,26 +44,51 @@ def model_configs():
 
 
 class Recorder:
-    """A test node that records /engine/* with their receive times."""
+    """
+    A test node that records /engine/* with their receive times.
+
+    It stands in for skirt_solver in the startup handshake (node_status.py): it
+    publishes the status each time its readers match a publisher, so an engine run
+    with wait_for_node starts only once these readers hear it. Waiting for the
+    engine's own subscription count instead loses the first samples whenever the
+    reader matches later than the writer does.
+    """
 
     def __init__(self, context):
         import rclpy
         self.node = rclpy.create_node('engine_recorder', context=context)
         self.crank, self.pressure, self.blocks = [], [], []
-        self.node.create_subscription(
-            CrankAngle, '/engine/crank_angle',
-            lambda m: self.crank.append((time.monotonic(), m)), INPUT_QOS)
-        self.node.create_subscription(
-            FluidPressure, '/engine/cylinder_pressure',
-            lambda m: self.pressure.append((time.monotonic(), m)), INPUT_QOS)
-        self.node.create_subscription(
-            CrankPressureBlock, '/engine/crank_pressure_block',
-            lambda m: self.blocks.append((time.monotonic(), m)), INPUT_QOS)
+        events = SubscriptionEventCallbacks(matched=lambda info: self._publish_status())
+        self.status_pub = self.node.create_publisher(
+            DiagnosticStatus, node_status.STATUS_TOPIC, node_status.STATUS_QOS)
+        self.subs = [
+            self.node.create_subscription(
+                CrankAngle, '/engine/crank_angle',
+                lambda m: self.crank.append((time.monotonic(), m)), INPUT_QOS,
+                event_callbacks=events),
+            self.node.create_subscription(
+                FluidPressure, '/engine/cylinder_pressure',
+                lambda m: self.pressure.append((time.monotonic(), m)), INPUT_QOS,
+                event_callbacks=events),
+            self.node.create_subscription(
+                CrankPressureBlock, '/engine/crank_pressure_block',
+                lambda m: self.blocks.append((time.monotonic(), m)), INPUT_QOS,
+                event_callbacks=events)]
+        self._publish_status()
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()
-        time.sleep(1.0)  # let discovery finish both ways before the engine starts
+
+    def _publish_status(self):
+        matched = {sub.topic_name: sub.get_publisher_count() for sub in self.subs}
+        self.status_pub.publish(node_status.status_msg(node_status.READY, matched))
+
+    def wait_for(self, samples, n, timeout_s=10.0):
+        """Wait until the list samples holds n messages (those in flight after the run)."""
+        end = time.monotonic() + timeout_s
+        while len(samples) < n and time.monotonic() < end:
+            time.sleep(0.01)
 
     def close(self):
         self.executor.shutdown()
@@ -82,10 +110,11 @@ def run_engine(*params, timeout_s=30.0):
 
 def test_one_cycle_at_1_deg_all_samples_right_and_paced(recorder):
     rate_factor = 0.1  # 600 samples/s per topic; one cycle takes 1.2 s of wall time
-    proc = run_engine('cycles:=1', f'rate_factor:={rate_factor}', 'wait_for_subscribers:=1')
+    proc = run_engine('cycles:=1', f'rate_factor:={rate_factor}', 'wait_for_node:=true')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'published 721 samples' in proc.stdout + proc.stderr
-    time.sleep(0.3)
+    recorder.wait_for(recorder.crank, 721)
+    recorder.wait_for(recorder.pressure, 721)
     crank = [m for _, m in recorder.crank]
     pressure = [m for _, m in recorder.pressure]
     assert len(crank) == len(pressure) == 721  # no loss at this rate
@@ -109,11 +138,11 @@ def test_one_cycle_at_1_deg_all_samples_right_and_paced(recorder):
 
 
 def test_blocks_carry_the_samples_of_the_per_sample_topics(recorder):
-    proc = run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1',
+    proc = run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_node:=true',
                       'block_samples:=100')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'published 721 samples' in proc.stdout + proc.stderr
-    time.sleep(0.3)
+    recorder.wait_for(recorder.blocks, 8)
     blocks = [m for _, m in recorder.blocks]
     assert recorder.crank == [] and recorder.pressure == []  # blocks instead, not as well
     assert [len(b.stamp_ns) for b in blocks] == [100] * 7 + [21]
@@ -156,10 +185,10 @@ def test_blocks_tick_once_a_block_and_publish_every_sample(ros_context, rate_fac
 
 
 def test_start_mid_cycle_and_resolution(recorder):
-    proc = run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1',
+    proc = run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_node:=true',
                       'start_angle_deg:=500.0', 'resolution_deg:=5.0')
     assert proc.returncode == 0, proc.stderr
-    time.sleep(0.3)
+    recorder.wait_for(recorder.crank, 145)
     crank = [m for _, m in recorder.crank]
     assert len(crank) == 145
     assert crank[0].angle_deg == 500.0 and crank[44].angle_deg == 0.0
