@@ -7,9 +7,6 @@ encoding of each step (io/output_cdr.py); the SinkList decides the film
 (film_every_n_steps, and no film of a step the StepJudge finds invalid).
 """
 
-from skirt_msgs.msg import CrankPressureBlock
-
-from skirt_ros import topics
 from skirt_ros.core.config import ConfigError
 from skirt_ros.core.geometry import skirt_profile_m
 from skirt_ros.core.sinks import SinkList
@@ -44,10 +41,6 @@ def _open_mcap(node, settings, path):
         raise ConfigError(f'mcap_path = {path!r}: {logger.error}')
     register_topics(logger, with_inputs=settings['mcap_log_inputs'],
                     with_diagnostics=True, resolve=node.resolve_topic_name)
-    if settings['mcap_log_inputs']:
-        from rclpy.qos import qos_profile_sensor_data
-        logger.register(node.resolve_topic_name(topics.CRANK_PRESSURE_BLOCK),
-                        CrankPressureBlock, qos_profile_sensor_data)
     if logger.rotated_to:
         node.get_logger().warning(f'mcap_path {path} existed: the previous log was '
                                   f'moved to {logger.rotated_to} (logs are never '

@@ -10,9 +10,10 @@ import sys
 import time
 
 from skirt_ros.io import mcap_read
-from skirt_ros.topics import absolute, CLOCK, INPUTS, STATUS
+from skirt_ros.topics import absolute, CLOCK, CRANK_PRESSURE_BLOCK, INPUTS, STATUS
 
-DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS)
+# The node's three inputs: a log holds the per-sample topics, the blocks, or both.
+DEFAULT_TOPICS = tuple(absolute(name) for name in INPUTS + (CRANK_PRESSURE_BLOCK,))
 NS_PER_S = 1_000_000_000
 DEFAULT_CLOCK_HZ = 100.0
 _SLEEP_SLICE_S = 0.05
@@ -34,8 +35,9 @@ def add_arguments(parser):
                         help='skip the first S seconds of the log')
     parser.add_argument('--duration', type=float, default=None, metavar='S',
                         help='play only S seconds of the log (after --start)')
-    parser.add_argument('--topics', nargs='+', default=list(DEFAULT_TOPICS),
-                        help='recorded topics to publish [default: the engine inputs]')
+    parser.add_argument('--topics', nargs='+', default=None,
+                        help='recorded topics to publish [default: the engine inputs the '
+                             f'log has messages on, of {", ".join(DEFAULT_TOPICS)}]')
     parser.add_argument('--clock', type=float, default=DEFAULT_CLOCK_HZ, metavar='HZ',
                         help=f'publish the log time on {CLOCK} (rosgraph_msgs/Clock) '
                              'at most HZ times per second of wall time, as ros2 bag play '
@@ -79,10 +81,19 @@ def qos_from_record(profiles):
     return QoSProfile(depth=depth, reliability=reliability, durability=durability)
 
 
+def recorded_inputs(path, recorded):
+    """Return the engine inputs a log has messages on (replay's default topics)."""
+    inputs = [t for t in DEFAULT_TOPICS if t in recorded and recorded[t].message_count]
+    if not inputs:
+        raise ValueError(f'{path}: no messages on the engine inputs {list(DEFAULT_TOPICS)} '
+                         f'(recorded: {sorted(recorded)}); name others with --topics')
+    return inputs
+
+
 class Replayer:
     """Publishes a log's messages from a node; `run()` blocks until done or shutdown."""
 
-    def __init__(self, node, path, *, topics=DEFAULT_TOPICS, rate=1.0, remaps=None,
+    def __init__(self, node, path, *, topics=None, rate=1.0, remaps=None,
                  start_s=0.0, duration_s=None, loop=False, clock_hz=0.0):
         if rate <= 0:
             raise ValueError(f'--rate {rate}: must be > 0')
@@ -90,6 +101,8 @@ class Replayer:
             raise ValueError('--start must be >= 0 and --duration > 0 [s]')
         self.node, self.path, self.rate, self.loop = node, path, float(rate), loop
         recorded = mcap_read.read_topics(path)
+        if topics is None:
+            topics = recorded_inputs(path, recorded)
         missing = [t for t in topics if t not in recorded]
         if missing:
             raise ValueError(f'{path}: topics {missing} not in the log '
@@ -272,6 +285,8 @@ def check_arguments(args):
         if not getattr(args, name) >= 0:    # NaN too
             raise ValueError(f'--{name.replace("_", "-")} {getattr(args, name)}: must be >= 0 [s]')
     recorded = mcap_read.read_topics(args.log)
+    if args.topics is None:
+        args.topics = recorded_inputs(args.log, recorded)
     missing = [t for t in args.topics if t not in recorded]
     if missing:
         raise ValueError(f'{args.log}: topics {missing} not in the log '

@@ -82,7 +82,8 @@ def add_arguments(parser):
                         help='.rrd path (save), URL (connect) or HOST[:GRPC[:WEB]] (serve)')
     parser.add_argument('--input', metavar='LOG.mcap',
                         help='run on the crank-angle and pressure inputs of an MCAP log '
-                        '(or rosbag2 directory) instead of the pressure model')
+                        '(or rosbag2 directory; the per-sample topics, crank-pressure '
+                        'blocks or both) instead of the pressure model')
     parser.add_argument('--mcap', metavar='OUT.mcap',
                         help='with --input: write the topics the live node would publish')
     add_film_every_argument(parser, 'FilmField in --mcap and the film fields in --rerun')
@@ -180,6 +181,13 @@ def _run(args):
     if case is None:
         return 2, None
     config, pressure = case
+    if args.input:      # a log without inputs is told before the model is built
+        from skirt_ros.io import mcap_read, offline
+        try:
+            offline.input_topics(args.input)
+        except (OSError, mcap_read.McapReadError) as err:
+            print(f'skirt sim: --input {args.input}: {err}', file=sys.stderr)
+            return 2, None
     sim = Simulation.from_config(config)
     rerun = None
     if args.rerun != 'off':

@@ -17,6 +17,7 @@ import importlib
 import os
 from pathlib import Path
 import struct
+import threading
 
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
@@ -100,7 +101,9 @@ def _topic_info(channel, schema):
 # What the scan of an unfinished file found, by the file's identity (_file_key): a long
 # killed log costs about 14 us per record to scan (2026-12-18), and `skirt sim --input`
 # asked for its topics, then its messages, then whether it was finished.
+# One lock over it: readers in several threads (a replay beside a check) share it.
 _SCANNED = OrderedDict()
+_SCANNED_LOCK = threading.Lock()
 _SCANNED_MAX_FILES = 16
 # Bytes of a file's end in its identity: a file rewritten in place, to the same size within
 # one tick of its modification time, is still told apart by its torn tail.
@@ -174,16 +177,20 @@ class LogReader:
     def _read_unfinished(self):
         """Topics, metadata and truncated of an unfinished file: one scan per process."""
         key = _file_key(self._file, self.path)
-        found = _SCANNED.get(key)
+        with _SCANNED_LOCK:
+            found = _SCANNED.get(key)
+            if found is not None:
+                _SCANNED.move_to_end(key)
         if found is None:
             for _ in self._scan():
                 pass
-            found = (self.header_profile, self.topics, self.metadata, self.truncated)
-            _SCANNED[key] = copy.deepcopy(found)
-            while len(_SCANNED) > _SCANNED_MAX_FILES:
-                _SCANNED.popitem(last=False)
+            found = copy.deepcopy(
+                (self.header_profile, self.topics, self.metadata, self.truncated))
+            with _SCANNED_LOCK:
+                _SCANNED[key] = found
+                while len(_SCANNED) > _SCANNED_MAX_FILES:
+                    _SCANNED.popitem(last=False)
         else:
-            _SCANNED.move_to_end(key)
             # Copies: callers change what they get (read_topics adds up counts).
             self.header_profile, self.topics, self.metadata, self.truncated = \
                 copy.deepcopy(found)

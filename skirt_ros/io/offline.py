@@ -1,9 +1,10 @@
 """
 Offline runs: the solver on recorded engine inputs, without DDS.
 
-`read_engine_inputs` yields the crank-angle and pressure samples of a log in
-receive (log-time) order; `offline_steps` feeds them through the node's
-`CrankStepper` into a `Simulation`, exactly as the live node does; `run_offline`
+`read_engine_inputs` yields the crank-angle and pressure samples of a log, and
+its crank-pressure blocks, in receive (log-time) order; `offline_steps` feeds
+them through the node's `CrankStepper` into a `Simulation`, exactly as the live
+node does; `run_offline`
 hands the steps to sinks (core/sinks.py), with an MCAP sink on the live node's
 topics when asked. Output log time = log time of the input sample that released
 the step (the live node adds its solver lag); publish time = the step's stamp.
@@ -19,6 +20,7 @@ from skirt_ros.stepping import CrankStepper, follows_a_gap
 # The live node's topics in the root namespace, as logs record them.
 CRANK_TOPIC = topics.absolute(topics.CRANK_ANGLE)
 PRESSURE_TOPIC = topics.absolute(topics.CYLINDER_PRESSURE)
+BLOCK_TOPIC = topics.absolute(topics.CRANK_PRESSURE_BLOCK)
 STATE_TOPIC = topics.absolute(topics.STATE)
 FILM_TOPIC = topics.absolute(topics.FILM)
 CYCLE_TOPIC = topics.absolute(topics.CYCLE)
@@ -26,7 +28,12 @@ CYCLE_TOPIC = topics.absolute(topics.CYCLE)
 
 @dataclass(frozen=True)
 class EngineSample:
-    """One recorded input: kind 'crank' (angle, speed) or 'pressure' (pressure)."""
+    """
+    One recorded input: kind 'crank' (angle, speed), 'pressure' or 'block'.
+
+    A block (skirt_msgs/CrankPressureBlock) keeps its arrays in message; its
+    stamp_ns is its header's (that of its last sample).
+    """
 
     kind: str
     log_time_ns: int
@@ -37,23 +44,41 @@ class EngineSample:
     message: object = None
 
 
-def read_engine_inputs(path, crank_topic=CRANK_TOPIC, pressure_topic=PRESSURE_TOPIC):
-    """Yield the EngineSample of a log's crank and pressure topics, in log-time order."""
-    from skirt_ros.io.messages import time_to_ns
+def input_topics(path, crank_topic=CRANK_TOPIC, pressure_topic=PRESSURE_TOPIC,
+                 block_topic=BLOCK_TOPIC):
+    """Return the input topics a log records; McapReadError if it has no inputs."""
     topics = mcap_read.read_topics(path)
     missing = [t for t in (crank_topic, pressure_topic) if t not in topics]
-    if missing:
+    if missing and block_topic not in topics:
         raise mcap_read.McapReadError(
-            f'{path}: no input topics {missing} (recorded: {sorted(topics)})')
-    for m in mcap_read.read_messages(path, [crank_topic, pressure_topic]):
+            f'{path}: no input topics {missing} and no {block_topic} '
+            f'(recorded: {sorted(topics)})')
+    return [t for t in (crank_topic, pressure_topic, block_topic) if t in topics]
+
+
+def read_engine_inputs(path, crank_topic=CRANK_TOPIC, pressure_topic=PRESSURE_TOPIC,
+                       block_topic=BLOCK_TOPIC):
+    """
+    Yield the EngineSample of a log's inputs in log-time order, as the live node took them.
+
+    The inputs are the per-sample crank and pressure topics, the block topic, or
+    both (the node subscribes to all three). A log with neither the two per-sample
+    topics nor the block topic is an McapReadError.
+    """
+    from skirt_ros.io.messages import time_to_ns
+    wanted = input_topics(path, crank_topic, pressure_topic, block_topic)
+    for m in mcap_read.read_messages(path, wanted):
         msg = m.decode()
         stamp_ns = time_to_ns(msg.header.stamp)
         if m.topic == crank_topic:
             yield EngineSample('crank', m.log_time_ns, stamp_ns, angle_deg=msg.angle_deg,
                                speed_rpm=msg.speed_rpm, message=msg)
-        else:
+        elif m.topic == pressure_topic:
             yield EngineSample('pressure', m.log_time_ns, stamp_ns,
                                pressure_pa=msg.fluid_pressure, message=msg)
+        else:
+            yield EngineSample('block', m.log_time_ns, stamp_ns, speed_rpm=msg.speed_rpm,
+                               message=msg)
 
 
 def offline_steps(simulation, samples, stepper=None):
@@ -66,8 +91,12 @@ def offline_steps(simulation, samples, stepper=None):
     for sample in samples:
         if sample.kind == 'crank':
             ready = stepper.add_crank(sample.stamp_ns, sample.angle_deg, sample.speed_rpm)
-        else:
+        elif sample.kind == 'pressure':
             ready = stepper.add_pressure(sample.stamp_ns, sample.pressure_pa)
+        else:
+            block = sample.message
+            ready = stepper.add_block(block.stamp_ns, block.crank_angle_deg,
+                                      block.cylinder_pressure_pa, block.speed_rpm)
         for request in ready:
             # As the live node's worker: never one step across a gap in the input.
             if follows_a_gap(request, simulation.crank_angle_deg,
@@ -82,6 +111,8 @@ def register_topics(logger, with_inputs=True, with_diagnostics=False, resolve=to
     """
     Register the live node's topics (and QoS) with an McapLogger.
 
+    with_inputs: also the three input topics, as the node records what it takes.
+
     resolve(relative name) gives the recorded name: the root namespace by default, a
     node's Node.resolve_topic_name for its namespace and remappings.
     with_diagnostics: also /diagnostics and the node's skirt/status (the live node).
@@ -89,12 +120,15 @@ def register_topics(logger, with_inputs=True, with_diagnostics=False, resolve=to
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
-    from skirt_msgs.msg import CrankAngle, CycleSummary, FilmField, SkirtState
+    from skirt_msgs.msg import CrankAngle, CrankPressureBlock, CycleSummary, FilmField
+    from skirt_msgs.msg import SkirtState
     from skirt_ros import node_status
     from skirt_ros.qos import CYCLE_QOS, DIAGNOSTICS_QOS, OUTPUT_QOS
     if with_inputs:
         logger.register(resolve(topics.CRANK_ANGLE), CrankAngle, qos_profile_sensor_data)
         logger.register(resolve(topics.CYLINDER_PRESSURE), FluidPressure,
+                        qos_profile_sensor_data)
+        logger.register(resolve(topics.CRANK_PRESSURE_BLOCK), CrankPressureBlock,
                         qos_profile_sensor_data)
     logger.register(resolve(topics.STATE), SkirtState, OUTPUT_QOS)
     logger.register(resolve(topics.FILM), FilmField, OUTPUT_QOS)
@@ -175,6 +209,6 @@ class _InputCopy:
         while self.pending is not None and (log_time_ns is None
                                             or self.pending.log_time_ns <= log_time_ns):
             p = self.pending
-            topic = CRANK_TOPIC if p.kind == 'crank' else PRESSURE_TOPIC
+            topic = {'crank': CRANK_TOPIC, 'pressure': PRESSURE_TOPIC}.get(p.kind, BLOCK_TOPIC)
             self.logger.write(topic, p.message, p.log_time_ns, p.stamp_ns)
             self.pending = next(self.samples, None)

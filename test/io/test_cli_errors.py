@@ -117,6 +117,29 @@ def test_bad_input_is_one_line_exit_2_no_traceback(case, files, ros_domain_id):
     assert text in lines[0]
 
 
+@pytest.mark.parametrize('name, text', [('missing', 'no such file'),
+                                        ('plain', 'not an MCAP file'),
+                                        ('outputs', 'no input topics')])
+def test_sim_input_without_inputs_is_told_before_the_run(name, text, files):
+    """The one line, and no model line or table on stdout: nothing was run."""
+    if name == 'outputs':   # a log of outputs only: no crank, pressure or block topic
+        from skirt_msgs.msg import SkirtState
+        from rclpy.qos import QoSProfile
+        from skirt_ros.io.mcap_log import McapLogger
+        path = files['root'] / 'outputs.mcap'
+        log = McapLogger(path)
+        log.register('/skirt/state', SkirtState, QoSProfile(depth=10))
+        log.write('/skirt/state', SkirtState(), 1)
+        log.close()
+    else:
+        path = files['root'] / 'none.mcap' if name == 'missing' else files['plain']
+    out = run(skirt('sim', '--input', str(path), *SMALL))
+    assert 'Traceback' not in out.stderr + out.stdout
+    assert out.returncode == 2 and out.stdout == ''
+    (line,) = error_lines(out)
+    assert line.startswith(f'skirt sim: --input {path}: ') and text in line
+
+
 @pytest.mark.parametrize('where', ['missing_dir', 'a_directory', 'under_a_file'])
 def test_node_refuses_an_mcap_path_it_cannot_write(where, files, ros_domain_id):
     path = {'missing_dir': files['root'] / 'no' / 'such' / 'x.mcap',

@@ -2,12 +2,13 @@
 
 import dataclasses
 import os
+import threading
 
 import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock
 from skirt_ros.core.pressure_model import CylinderPressureModel
 from skirt_ros.core.results import FIELD_ARRAY_NAMES, STATE_SCALAR_NAMES
 from skirt_ros.core.simulation import Simulation
@@ -118,7 +119,7 @@ def test_offline_run_equals_driving_the_simulation_directly(input_log, config, t
     topics = mcap_read.read_topics(out)
     assert {t: i.message_count for t, i in topics.items()} == {
         offline.CRANK_TOPIC: LAST_DEG - FIRST_DEG + 1,
-        offline.PRESSURE_TOPIC: LAST_DEG - FIRST_DEG + 1,
+        offline.PRESSURE_TOPIC: LAST_DEG - FIRST_DEG + 1, offline.BLOCK_TOPIC: 0,
         offline.STATE_TOPIC: n, offline.FILM_TOPIC: n, offline.CYCLE_TOPIC: 1}
     states = [m.decode() for m in mcap_read.read_messages(out, [offline.STATE_TOPIC])]
     for msg, (stamp, result, _) in zip(states, seen):
@@ -129,6 +130,61 @@ def test_offline_run_equals_driving_the_simulation_directly(input_log, config, t
     arrays = messages.film_msg_to_arrays(films[-1])
     np.testing.assert_array_equal(
         arrays['film_thickness_m'], seen[-1][1].film_thickness_m.astype(np.float32))
+
+
+@pytest.fixture(scope='module')
+def block_log(tmp_path_factory, input_log):
+    """Record the input log's samples as a node fed blocks of 18 samples records them."""
+    path, _ = input_log
+    samples = list(offline.read_engine_inputs(path))
+    crank, pressure = samples[0::2], samples[1::2]
+    out = tmp_path_factory.mktemp('offline_blocks') / 'blocks.mcap'
+    log = McapLogger(out, chunk_size_bytes=4096)
+    log.register(offline.BLOCK_TOPIC, CrankPressureBlock, qos_profile_sensor_data)
+    for start in range(0, len(crank), 18):
+        c, p = crank[start:start + 18], pressure[start:start + 18]
+        block = CrankPressureBlock(speed_rpm=RPM, stamp_ns=[s.stamp_ns for s in c],
+                                   crank_angle_deg=[s.angle_deg for s in c],
+                                   cylinder_pressure_pa=[s.pressure_pa for s in p])
+        block.header.stamp = messages.time_from_ns(c[-1].stamp_ns)
+        log.write(offline.BLOCK_TOPIC, block, p[-1].log_time_ns)
+    log.close()
+    return out, len(crank)
+
+
+def test_a_log_of_blocks_runs_as_the_log_of_the_same_samples_per_topic(
+        input_log, block_log, config, tmp_path):
+    """`skirt sim --input` on what a node fed by blocks recorded: the same steps, copied out."""
+    path, _ = input_log
+    blocks_path, n_samples = block_log
+    per_topic, blocks = MemorySink(), MemorySink()
+    offline.run_offline(Simulation.from_config(config), path, sinks=[per_topic])
+    out = tmp_path / 'outputs.mcap'
+    n = offline.run_offline(Simulation.from_config(config), blocks_path, out, sinks=[blocks])
+    assert n == len(per_topic.steps) == len(blocks.steps) > 20
+    for (stamp_a, a), (stamp_b, b) in zip(per_topic.steps, blocks.steps):
+        assert stamp_a == stamp_b
+        got, want = comparable(b), comparable(a)
+        for name in STATE_SCALAR_NAMES:
+            if name != 'solver_time_s':
+                assert got[name] == want[name], (a.crank_angle_deg, name)
+        for name in FIELD_ARRAY_NAMES:
+            np.testing.assert_array_equal(got[name], want[name])
+    counts = {t: i.message_count for t, i in mcap_read.read_topics(out).items()}
+    assert counts[offline.BLOCK_TOPIC] == -(-n_samples // 18)     # the blocks copied out
+    assert counts[offline.CRANK_TOPIC] == counts[offline.PRESSURE_TOPIC] == 0
+    copied = [m.decode() for m in mcap_read.read_messages(out, [offline.BLOCK_TOPIC])]
+    original = [m.decode() for m in mcap_read.read_messages(blocks_path)]
+    assert [list(b.crank_angle_deg) for b in copied] == [list(b.crank_angle_deg)
+                                                         for b in original]
+
+
+def test_a_log_without_inputs_names_both_kinds_it_looked_for(input_log, tmp_path):
+    path, _ = input_log
+    with pytest.raises(mcap_read.McapReadError) as err:
+        list(offline.read_engine_inputs(path, crank_topic='/bench/c', pressure_topic='/bench/p'))
+    assert f"no input topics ['/bench/c', '/bench/p'] and no {offline.BLOCK_TOPIC}" in str(
+        err.value)
 
 
 def test_an_unfinished_input_log_is_read_to_its_last_whole_record_and_named(
@@ -198,6 +254,42 @@ def test_a_killed_log_rewritten_to_the_same_size_and_time_is_scanned_afresh(inpu
     os.utime(torn, ns=(stamp, stamp))
     second = sum(i.message_count for i in mcap_read.read_topics(torn).values())
     assert second == sum(1 for _ in mcap_read.read_messages(torn)) < first
+
+
+def test_killed_logs_read_from_several_threads_equal_one_thread_reading_them(input_log,
+                                                                             tmp_path):
+    """The kept scans are shared: threads that fill and evict them all get the right topics."""
+    path, _ = input_log
+    data = path.read_bytes()
+    files = []
+    for k in range(mcap_read._SCANNED_MAX_FILES + 8):    # more than are kept: evictions
+        torn = tmp_path / f'torn{k}.mcap'
+        torn.write_bytes(data[:len(data) // 2 + 97 * k])
+        files.append(torn)
+    mcap_read._SCANNED.clear()
+    expected = [{t: i.message_count for t, i in mcap_read.read_topics(f).items()}
+                for f in files]
+    assert len(set(map(str, expected))) > 1          # the cuts give different counts
+    errors, results = [], {}
+
+    def read_all(worker):
+        try:
+            for _ in range(5):
+                for k, f in enumerate(files):
+                    got = {t: i.message_count for t, i in mcap_read.read_topics(f).items()}
+                    results.setdefault((worker, k), []).append(got)
+        except Exception as exc:  # noqa: B902 any failure in a thread fails the test
+            errors.append(repr(exc))
+
+    threads = [threading.Thread(target=read_all, args=(w,)) for w in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert len(results) == 4 * len(files)
+    for (_, k), got in results.items():
+        assert got == [expected[k]] * 5
 
 
 def test_a_log_cut_at_any_byte_reads_as_a_prefix_of_its_messages(input_log, tmp_path):

@@ -18,7 +18,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure
-from skirt_msgs.msg import CrankAngle, SkirtState
+from skirt_msgs.msg import CrankAngle, CrankPressureBlock, SkirtState
 from skirt_ros.cli import replay as replay_cli
 from skirt_ros.io.mcap_log import McapLogger
 from skirt_ros.io.mcap_read import read_messages
@@ -107,6 +107,7 @@ def recorder(ros_context):
     rec = Recorder(ros_context, {'/engine/crank_angle': CrankAngle,
                                  '/bench/pressure': FluidPressure,
                                  '/engine/cylinder_pressure': FluidPressure,
+                                 '/engine/crank_pressure_block': CrankPressureBlock,
                                  '/skirt/state': SkirtState})
     yield rec
     rec.close()
@@ -182,6 +183,58 @@ def test_bad_arguments_are_clear_errors(log_path, capsys, args, text):
     replay_cli.add_arguments(parser)
     assert replay_cli.run(parser.parse_args([str(log_path), *args])) == 2
     assert text in capsys.readouterr().err
+
+
+@pytest.fixture(scope='module')
+def block_log_path(tmp_path_factory):
+    """Record what a node fed by blocks records: empty per-sample channels, the blocks."""
+    path = tmp_path_factory.mktemp('replay_blocks') / 'blocks.mcap'
+    log = McapLogger(path, chunk_size_bytes=4096)
+    log.register('/engine/crank_angle', CrankAngle, qos_profile_sensor_data)
+    log.register('/engine/cylinder_pressure', FluidPressure, qos_profile_sensor_data)
+    log.register('/engine/crank_pressure_block', CrankPressureBlock, qos_profile_sensor_data)
+    log.register('/skirt/state', SkirtState, QoSProfile(depth=10))
+    for b in range(10):
+        t = T0_NS + b * 10 * PERIOD_NS
+        block = CrankPressureBlock(speed_rpm=1000.0,
+                                   stamp_ns=[t + k * PERIOD_NS for k in range(10)],
+                                   crank_angle_deg=[float(10 * b + k) for k in range(10)],
+                                   cylinder_pressure_pa=[1e5 + 10 * b + k for k in range(10)])
+        block.header.stamp.sec, block.header.stamp.nanosec = divmod(t + 9 * PERIOD_NS, 10**9)
+        log.write('/engine/crank_pressure_block', block, t + 9 * PERIOD_NS)
+        log.write('/skirt/state', SkirtState(crank_angle_deg=float(b)), t + 9 * PERIOD_NS + 1)
+    log.close()
+    return path
+
+
+def test_the_default_topics_are_the_inputs_the_log_has_messages_on(log_path, block_log_path,
+                                                                   tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    replay_cli.add_arguments(parser)
+    args = parser.parse_args([str(log_path)])
+    replay_cli.check_arguments(args)
+    assert args.topics == ['/engine/crank_angle', '/engine/cylinder_pressure']
+    args = parser.parse_args([str(block_log_path)])
+    replay_cli.check_arguments(args)
+    assert args.topics == ['/engine/crank_pressure_block']
+    outputs = tmp_path / 'outputs.mcap'
+    log = McapLogger(outputs)
+    log.register('/skirt/state', SkirtState, QoSProfile(depth=10))
+    log.write('/skirt/state', SkirtState(), T0_NS)
+    log.close()
+    assert replay_cli.run(parser.parse_args([str(outputs)])) == 2
+    err = capsys.readouterr().err
+    assert 'no messages on the engine inputs' in err and "recorded: ['/skirt/state']" in err
+
+
+def test_a_log_of_blocks_replays_its_blocks(block_log_path, recorder):
+    child = replay(block_log_path, '--rate', '4')
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, err
+    want = [m.data for m in read_messages(block_log_path, ['/engine/crank_pressure_block'])]
+    got = by_topic(recorder.snapshot())
+    assert list(got) == ['/engine/crank_pressure_block']
+    assert [d for d, _ in got['/engine/crank_pressure_block']] == want
 
 
 def test_missing_or_foreign_file_is_a_clear_error(tmp_path, capsys):
