@@ -170,6 +170,9 @@ def logging_status(stats):
     errors = [v for k, v in values.items() if k.endswith('error') and v]
     if errors:
         return _status('logging', ERROR, '; '.join(errors), values)
+    if values.get('mcap_messages_dropped'):
+        return _status('logging', WARN, f'{values["mcap_messages_dropped"]} messages not in the '
+                       "MCAP log (its writer's queue was full)", values)
     return _status('logging', OK, 'ok' if values else 'off', values)
 
 

@@ -113,6 +113,8 @@ class SkirtSolverNode(Node):
                       'dropped': 0, 'errors': 0, 'not_converged': 0, 'solved': 0,
                       'solver_time_s': 0.0, 'cycles_skipped': 0}
         self._behind_warned_at = -1e9
+        self._mcap_error_logged = False
+        self._mcap_dropped_warned = 0
         self.create_timer(s['diagnostics_period_s'], self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.worker.start()
@@ -309,6 +311,32 @@ class SkirtSolverNode(Node):
             f'{node_diagnostics.counted(stats["cycles_skipped"], "cycle")} skipped so far; '
             f'{", ".join(cheaper)} make each step cheaper')
 
+    def _warn_logging(self):
+        """
+        Say in the log (not only in /diagnostics) that the MCAP log stopped or lost messages.
+
+        A write error (a full disk, a file size limit) stops the log for good: said once.
+        Messages dropped without one (the writer's queue full: the disk slower than the
+        node's output) are said at most once per warn_throttle_s, when more were dropped.
+        """
+        if self.mcap is None:
+            return
+        if self.mcap.error:
+            if not self._mcap_error_logged:
+                self._mcap_error_logged = True
+                self.get_logger().error(
+                    f'{self.mcap.error}: {self.mcap.messages_written} messages in it; the node '
+                    'goes on solving and publishing')
+            return
+        dropped = self.mcap.messages_dropped
+        if dropped > self._mcap_dropped_warned:
+            self._mcap_dropped_warned = dropped
+            self.get_logger().warning(
+                f"MCAP log {self.mcap.path}: {dropped} messages dropped so far, the writer's "
+                'queue full (the disk slower than the outputs); fewer films '
+                '(film_every_n_steps) make the log smaller',
+                throttle_duration_sec=self.settings['warn_throttle_s'])
+
     # -- outputs (worker thread): the sinks, core/sinks.py -------------------------------
 
     def _on_solver_error(self, text):
@@ -430,6 +458,7 @@ class SkirtSolverNode(Node):
         msg = node_diagnostics.diagnostic_array(stats, clock.to_msg())
         self.diag_pub.publish(msg)
         self._warn_behind(stats)
+        self._warn_logging()
         if self.mcap is not None:
             self.mcap.write(topics.DIAGNOSTICS, msg, time.time_ns(), clock.nanoseconds)
 

@@ -89,3 +89,18 @@ def test_identity_warns_on_namesakes():
     assert nd.identity_status({'namesakes': 0, 'node_name': '/skirt_solver'}).level == OK
     status = nd.identity_status({'namesakes': 1, 'node_name': '/skirt_solver'})
     assert status.level == WARN and '1 other node(s) named /skirt_solver' in status.message
+
+
+def test_logging_is_an_error_when_the_log_stopped_and_a_warning_when_it_lost_messages():
+    stopped = {'mcap_ok': False, 'mcap_error': 'MCAP log x.mcap: write failed: No space left '
+               'on device', 'mcap_messages_dropped': 40}
+    status = nd.logging_status({'logging': stopped})
+    assert status.level == ERROR and status.message == stopped['mcap_error']
+    status = nd.logging_status({'logging': {'mcap_ok': True, 'mcap_error': '',
+                                            'mcap_messages_dropped': 3}})
+    assert status.level == WARN
+    assert status.message == "3 messages not in the MCAP log (its writer's queue was full)"
+    status = nd.logging_status({'logging': {'mcap_ok': True, 'mcap_error': '',
+                                            'mcap_messages_dropped': 0}})
+    assert (status.level, status.message) == (OK, 'ok')
+    assert (nd.logging_status({'logging': {}}).message) == 'off'

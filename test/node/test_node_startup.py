@@ -10,6 +10,7 @@ MCAP, two nodes of one name, a step that did not converge, and a stalled subscri
 import hashlib
 import os
 from pathlib import Path
+import resource
 import signal
 import subprocess
 import sys
@@ -200,6 +201,53 @@ def test_log_records_diagnostics_and_status_decodable(listener, tmp_path):
                for s in status]
     assert '1' in matched and matched[-1] in ('0', '1')
     assert node_status.status_values(status[-1])['state'] in ('ready', 'stopping')
+
+
+def test_a_log_that_cannot_grow_is_said_once_and_the_node_goes_on(listener, tmp_path):
+    """
+    A file size limit on the node (as a full disk): the log stops, readable; nothing else.
+
+    One error line in the node's log and /diagnostics 'logging' ERROR with the cause,
+    every step still solved and published, the file no larger than the limit and read to
+    its last complete record. The limit is above the Fast DDS shared-memory segment
+    (8 MiB, config/fastdds_profiles.xml), which is a file of the node's too.
+    """
+    limit = 10 << 20
+    mcap_path = tmp_path / 'run.mcap'
+    log_path = tmp_path / 'node.log'
+    with open(log_path, 'w') as log:
+        node = subprocess.Popen(
+            ros_cmd('skirt_ros.skirt_node', 'elastic.enabled:=false', 'step_queue_size:=4000',
+                    f'mcap_path:={mcap_path}', 'diagnostics_period_s:=0.2'),
+            env=os.environ.copy(), stdout=log, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    cycles = 30     # about 0.5 MB of log a cycle: 15 MB
+    try:
+        listener.wait_ready(node)
+        run_engine(f'cycles:={cycles}', 'rate_factor:=1.0', 'block_samples:=72')
+
+        def logging_failed():
+            status = listener.solver_diag('skirt_solver: logging')
+            return status is not None and status.level == node_status.DiagnosticStatus.ERROR
+
+        def solved():
+            status = listener.solver_diag()
+            values = {kv.key: kv.value for kv in status.values} if status else {}
+            return values.get('steps_solved') == str(144 * cycles + 1)
+
+        assert listener.wait(logging_failed, 60, node)
+        assert 'File too large' in listener.solver_diag('skirt_solver: logging').message
+        assert listener.wait(solved, 120, node)
+    finally:
+        stop_cleanly(node, log_path)
+    text = log_path.read_text()
+    assert text.count('write failed') == 1, text[-3000:]
+    line = next(line for line in text.splitlines() if 'write failed' in line)
+    assert 'File too large' in line and 'goes on solving and publishing' in line
+    assert 0 < mcap_path.stat().st_size <= limit
+    (warning,) = mcap_read.unfinished_warnings(mcap_path)
+    read = sum(1 for _ in mcap_read.read_messages(mcap_path))
+    assert read > 0 and f'{read} messages' in warning and f'{read} messages in it' in line
 
 
 # -- the input transport: a receive thread held off the CPU -------------------------------
