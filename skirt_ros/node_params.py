@@ -60,6 +60,11 @@ SOLVER_NODE_PARAMETERS = (
               description='MCAP log of inputs and outputs (empty = no log)'),
     Parameter('mcap_log_inputs', True, bool,
               description='also log the crank-angle and pressure inputs to the MCAP file'),
+    Parameter('mcap_split_size_mb', 0.0, float, 0.0, 1e7, unit='MB', low_inclusive=True,
+              description='split the MCAP log: a file that has grown to this size (1 MB = '
+                          '1e6 bytes) is finished and moved to the next numbered name, as on '
+                          'a restart (run.mcap -> run.N.mcap), and logging goes on in a new '
+                          'file at mcap_path; 0 = one file'),
     Parameter('rerun', 'off', str, choices=('off', 'save', 'serve', 'connect', 'spawn'),
               description='Rerun view: off, save (.rrd file), serve, connect or spawn'),
     Parameter('rerun_target', '', str,

@@ -35,7 +35,7 @@ def _open_mcap(node, settings, path):
         return None
     from skirt_ros.io.mcap_log import McapLogger
     from skirt_ros.io.offline import register_topics
-    logger = McapLogger(path)
+    logger = McapLogger(path, split_size_bytes=round(settings['mcap_split_size_mb'] * 1e6))
     if logger.error:
         logger.close()
         raise ConfigError(f'mcap_path = {path!r}: {logger.error}')

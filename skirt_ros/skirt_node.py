@@ -115,6 +115,7 @@ class SkirtSolverNode(Node):
         self._behind_warned_at = -1e9
         self._mcap_error_logged = False
         self._mcap_dropped_warned = 0
+        self._mcap_pieces_said = 0
         self.create_timer(s['diagnostics_period_s'], self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.worker.start()
@@ -311,16 +312,23 @@ class SkirtSolverNode(Node):
             f'{node_diagnostics.counted(stats["cycles_skipped"], "cycle")} skipped so far; '
             f'{", ".join(cheaper)} make each step cheaper')
 
-    def _warn_logging(self):
+    def _report_logging(self):
         """
         Say in the log (not only in /diagnostics) that the MCAP log stopped or lost messages.
 
         A write error (a full disk, a file size limit) stops the log for good: said once.
         Messages dropped without one (the writer's queue full: the disk slower than the
         node's output) are said at most once per warn_throttle_s, when more were dropped.
+        Each finished piece of a split log (mcap_split_size_mb) is named once.
         """
         if self.mcap is None:
             return
+        for piece in self.mcap.pieces[self._mcap_pieces_said:]:
+            self._mcap_pieces_said += 1
+            self.get_logger().info(
+                f'MCAP log {self.mcap.path} reached {self.settings["mcap_split_size_mb"]:g} MB '
+                f'(mcap_split_size_mb): finished as {piece}; logging goes on in a new file at '
+                'the path')
         if self.mcap.error:
             if not self._mcap_error_logged:
                 self._mcap_error_logged = True
@@ -458,7 +466,7 @@ class SkirtSolverNode(Node):
         msg = node_diagnostics.diagnostic_array(stats, clock.to_msg())
         self.diag_pub.publish(msg)
         self._warn_behind(stats)
-        self._warn_logging()
+        self._report_logging()
         if self.mcap is not None:
             self.mcap.write(topics.DIAGNOSTICS, msg, time.time_ns(), clock.nanoseconds)
 

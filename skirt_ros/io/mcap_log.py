@@ -15,6 +15,10 @@ disk is followed by a valid DataEnd + Footer, so after SIGKILL at most
 `chunk_size_bytes` / `flush_interval_s` of messages are lost (docs/MCAP.md).
 A file already at the path is never overwritten: it is rotated to a numbered name
 first (io/log_files.py; `rotated_to` says where), then the new file is created.
+With split_size_bytes, a file that has grown to that size is finished (summary and
+rosbag2 metadata) and rotated the same way, and logging goes on in a new file at the
+path: the path always holds the newest piece, the finished ones keep increasing numbers
+in the order they were written (`pieces` lists them), and each reads on its own.
 """
 
 import atexit
@@ -305,12 +309,18 @@ class McapLogger:
     """Non-blocking rosbag2-compatible MCAP logger: bounded queue + writer thread."""
 
     def __init__(self, path, *, chunk_size_bytes=1 << 20, flush_interval_s=1.0,
-                 compression='zstd', queue_size=10000):
+                 compression='zstd', queue_size=10000, split_size_bytes=0):
         if flush_interval_s <= 0:
             raise ValueError(f'flush_interval_s = {flush_interval_s}: must be > 0 [s]')
         if queue_size <= 0:
             raise ValueError(f'queue_size = {queue_size}: must be > 0')
+        if split_size_bytes < 0:
+            raise ValueError(f'split_size_bytes = {split_size_bytes}: must be >= 0 (0: no split)')
         self.path = os.fspath(path)
+        self.split_size_bytes = int(split_size_bytes)
+        self._chunk_size_bytes, self._compression = chunk_size_bytes, compression
+        self.pieces = []            # finished pieces, in the order written (their paths)
+        self._before = [0, 0]       # messages and bytes of the finished pieces
         self.flush_interval_s = float(flush_interval_s)
         self._dropped_caller = 0    # each counter has one writing thread
         self._dropped_writer = 0
@@ -340,8 +350,8 @@ class McapLogger:
 
     @property
     def messages_written(self):
-        """Messages in chunks already written to the file."""
-        return self._writer.messages_on_disk if self._writer else 0
+        """Messages in chunks already written to the file (and to its finished pieces)."""
+        return self._before[0] + (self._writer.messages_on_disk if self._writer else 0)
 
     @property
     def messages_dropped(self):
@@ -355,8 +365,8 @@ class McapLogger:
 
     @property
     def bytes_written(self):
-        """Bytes on disk so far (data section)."""
-        return self._writer.bytes_written if self._writer else 0
+        """Bytes on disk so far (data sections, the finished pieces' too)."""
+        return self._before[1] + (self._writer.bytes_written if self._writer else 0)
 
     def status(self):
         """Counters and state for /diagnostics."""
@@ -364,6 +374,7 @@ class McapLogger:
                 'messages_written': self.messages_written,
                 'messages_dropped': self.messages_dropped,
                 'queue_depth': self.queue_depth, 'bytes_written': self.bytes_written,
+                'pieces_finished': len(self.pieces),
                 'log_times_raised': self._writer.log_times_raised if self._writer else 0}
 
     def register(self, topic, type_name, qos_profile=None):
@@ -426,6 +437,7 @@ class McapLogger:
 
     def _run(self):
         channels = {}
+        registered = {}     # topic -> its register item, in order: a new piece repeats them
         sequences = {}
         next_flush = time.monotonic() + self.flush_interval_s
         while True:
@@ -448,22 +460,21 @@ class McapLogger:
                         self._dropped_writer += 1
                 elif item[0] == 'register':
                     if self._writer is not None and self.error is None:
-                        _, topic, type_name, text, qos_yaml, type_hash = item
-                        sid = self._writer.add_schema(type_name, 'ros2msg', text.encode())
-                        channels[topic] = self._writer.add_channel(
-                            topic, sid, 'cdr',
-                            {'offered_qos_profiles': qos_yaml, 'topic_type_hash': type_hash})
+                        registered[item[1]] = item
+                        channels[item[1]] = self._add_channel(item)
                 elif item[0] == 'close':
                     if self._writer is not None and self.error is None:
-                        self._writer.flush_chunk()
-                        self._writer.add_metadata('rosbag2', {
-                            'serialized_metadata': self._bag_metadata_yaml()})
-                        self._writer.close()
+                        self._finish()
                     return
                 if time.monotonic() >= next_flush:
                     if self._writer is not None and self.error is None:
                         self._writer.flush_chunk()
                     next_flush = time.monotonic() + self.flush_interval_s
+                # A piece holds at least one chunk of messages, whatever the size asked.
+                if (self.split_size_bytes and self._writer is not None and self.error is None
+                        and self._writer.messages_on_disk
+                        and self._writer.bytes_written >= self.split_size_bytes):
+                    self._next_piece(registered, channels)
             except OSError as exc:
                 self.error = (f'MCAP log {self.path}: write failed: {exc.strerror or exc}; '
                               f'logging stopped, the file holds what was written before')
@@ -472,6 +483,32 @@ class McapLogger:
                 self._writer.abandon()
                 if item is not None and item[0] == 'close':
                     return
+
+    def _add_channel(self, item):
+        """Add a register item's schema and channel to the open file; return the channel id."""
+        _, topic, type_name, text, qos_yaml, type_hash = item
+        sid = self._writer.add_schema(type_name, 'ros2msg', text.encode())
+        return self._writer.add_channel(
+            topic, sid, 'cdr', {'offered_qos_profiles': qos_yaml, 'topic_type_hash': type_hash})
+
+    def _finish(self):
+        """Write the open chunk, the rosbag2 metadata, summary and footer of the open file."""
+        self._writer.flush_chunk()
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': self._bag_metadata_yaml()})
+        self._writer.close()
+
+    def _next_piece(self, registered, channels):
+        """Finish the file, move it to its numbered name, go on in a new one at the path."""
+        self._finish()
+        done = self._writer
+        self._before[0] += done.messages_on_disk
+        self._before[1] += done.bytes_written
+        self.pieces.append(rotate_existing(self.path))
+        self._writer = McapFileWriter(self.path, chunk_size_bytes=self._chunk_size_bytes,
+                                      compression=self._compression)
+        for topic, item in registered.items():  # each piece reads on its own
+            channels[topic] = self._add_channel(item)
+            self._topics[topic][3] = 0
 
     def _bag_metadata_yaml(self):
         """rosbag2 BagMetadata (version 9), as the 'rosbag2' metadata record holds it."""

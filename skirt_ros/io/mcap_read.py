@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import importlib
 import os
 from pathlib import Path
+import re
 import struct
 import threading
 
@@ -75,11 +76,22 @@ def message_class(type_name):
         raise McapReadError(f'message type {type_name} is not installed: {exc}') from None
 
 
+def _name_order(path):
+    """Sort key of a file name with its numbers as numbers: run.2 before run.10, bag_9 bag_10."""
+    return [int(part) if k % 2 else part for k, part in enumerate(re.split(r'(\d+)', path.name))]
+
+
 def log_files(path):
-    """Return the .mcap files of a log: the file itself, or the sorted .mcap files of a bag dir."""
+    """
+    Return the .mcap files of a log: the file itself, or those of a directory in order.
+
+    A directory's files sort with their numbers as numbers, so the pieces of a split
+    log (run.2.mcap ... run.10.mcap, then run.mcap) and a rosbag2 bag's (bag_0.mcap ...
+    bag_10.mcap) come in the order they were written.
+    """
     path = Path(path)
     if path.is_dir():
-        files = sorted(path.glob('*.mcap'))
+        files = sorted(path.glob('*.mcap'), key=_name_order)
         if not files:
             raise McapReadError(f'{path}: bag directory without .mcap files')
         return files

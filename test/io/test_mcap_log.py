@@ -189,6 +189,50 @@ def test_file_layout_is_rosbag2s(written):
     assert bag['files'][0]['path'] == 'run.mcap'
 
 
+def test_a_split_log_is_finished_pieces_that_read_as_the_messages_written(tmp_path):
+    """split_size_bytes: each piece finished and whole on its own; together, every message."""
+    path = tmp_path / 'run.mcap'
+    (tmp_path / 'run.mcap').write_bytes(b'an earlier run')    # rotated first, as ever
+    log = McapLogger(path, chunk_size_bytes=4096, flush_interval_s=0.01, split_size_bytes=20000)
+    log.register('/engine/cylinder_pressure', FluidPressure, qos_profile_sensor_data)
+    log.register('/skirt/state', SkirtState, QoSProfile(depth=10))
+    sent = []
+    for i in range(6000):
+        topic = '/skirt/state' if i % 3 == 0 else '/engine/cylinder_pressure'
+        msg = SkirtState(crank_angle_deg=float(i)) if i % 3 == 0 else pressure(i)
+        assert log.write(topic, msg, T0_NS + i)
+        sent.append((topic, T0_NS + i))
+    log.close()
+    assert log.error is None and log.messages_dropped == 0
+    assert log.rotated_to == str(tmp_path / 'run.1.mcap')
+    pieces = log.pieces + [str(path)]
+    assert log.pieces == [str(tmp_path / f'run.{k}.mcap') for k in range(2, len(pieces) + 1)]
+    assert len(pieces) >= 12       # run.10.mcap and on: ordered by number, not by name
+    read = []
+    for piece in pieces:
+        with open(piece, 'rb') as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()      # finished: a summary, both channels
+            assert summary is not None and summary.statistics is not None
+            assert {c.topic for c in summary.channels.values()} == {
+                '/engine/cylinder_pressure', '/skirt/state'}
+            got = [(c.topic, m.log_time) for _, c, m in reader.iter_messages()]
+            assert summary.statistics.message_count == len(got) > 0
+            meta = yaml.safe_load(dict(next(reader.iter_metadata()).metadata)[
+                'serialized_metadata'])
+            assert meta['message_count'] == len(got)
+        read += got
+        if piece != pieces[-1]:
+            assert Path(piece).stat().st_size < 20000 + 2 * 4096 + 8192
+    assert read == sent
+    assert log.messages_written == len(sent)
+    # A directory of the pieces reads in the order they were written (run.mcap last).
+    from skirt_ros.io import mcap_read
+    (tmp_path / 'run.1.mcap').unlink()
+    assert [str(f) for f in mcap_read.log_files(tmp_path)] == pieces
+    assert [(m.topic, m.log_time_ns) for m in mcap_read.read_messages(tmp_path)] == sent
+
+
 def test_full_queue_drops_and_counts_them(tmp_path):
     log = McapLogger(tmp_path / 'q.mcap', queue_size=1)
     log.register('/engine/cylinder_pressure', FluidPressure)

@@ -87,6 +87,14 @@ class Listener(SpunNode):
                 return status
         return None
 
+    def wait_solved(self, n, proc, timeout_s=60):
+        """Wait until the node's /diagnostics say it solved n steps."""
+        def solved():
+            status = self.solver_diag()
+            values = {kv.key: kv.value for kv in status.values} if status else {}
+            return values.get('steps_solved') == str(n)
+        return self.wait(solved, timeout_s, proc)
+
     def inputs_received(self):
         """(crank angle, cylinder pressure) samples received, from the last /diagnostics."""
         status = self.solver_diag('skirt_solver: inputs')
@@ -125,8 +133,7 @@ def test_a_stop_signal_ends_the_node_in_order_with_its_last_status_in_a_finished
     try:
         listener.wait_ready(node)
         run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
-        assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
-            kv.key: kv.value for kv in d.values}.get('steps_solved') == '145', 60, node)
+        assert listener.wait_solved(145, node)
         node.send_signal(sig)
         rc = node.wait(30)
     finally:
@@ -155,8 +162,7 @@ def test_no_input_lost_at_real_time_and_each_restart_keeps_the_previous_log(
         try:
             listener.wait_ready(node)
             run_engine('cycles:=1', 'rate_factor:=1.0', 'wait_for_subscribers:=1')
-            assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
-                kv.key: kv.value for kv in d.values}.get('steps_solved') == '145', 60, node)
+            assert listener.wait_solved(145, node)
         finally:
             stop_cleanly(node, tmp_path / f'node{run}.log')
         digests.append(hashlib.sha256(mcap_path.read_bytes()).hexdigest())
@@ -230,14 +236,9 @@ def test_a_log_that_cannot_grow_is_said_once_and_the_node_goes_on(listener, tmp_
             status = listener.solver_diag('skirt_solver: logging')
             return status is not None and status.level == node_status.DiagnosticStatus.ERROR
 
-        def solved():
-            status = listener.solver_diag()
-            values = {kv.key: kv.value for kv in status.values} if status else {}
-            return values.get('steps_solved') == str(144 * cycles + 1)
-
         assert listener.wait(logging_failed, 60, node)
         assert 'File too large' in listener.solver_diag('skirt_solver: logging').message
-        assert listener.wait(solved, 120, node)
+        assert listener.wait_solved(144 * cycles + 1, node, 120)
     finally:
         stop_cleanly(node, log_path)
     text = log_path.read_text()
@@ -248,6 +249,36 @@ def test_a_log_that_cannot_grow_is_said_once_and_the_node_goes_on(listener, tmp_
     (warning,) = mcap_read.unfinished_warnings(mcap_path)
     read = sum(1 for _ in mcap_read.read_messages(mcap_path))
     assert read > 0 and f'{read} messages' in warning and f'{read} messages in it' in line
+
+
+def test_a_split_log_is_finished_pieces_that_read_as_the_run(listener, tmp_path):
+    """mcap_split_size_mb: each piece finished and named; the directory reads as the whole run."""
+    run_dir = tmp_path / 'log'
+    run_dir.mkdir()
+    mcap_path = run_dir / 'run.mcap'
+    log_path = tmp_path / 'node.log'
+    node = start('skirt_ros.skirt_node', log_path, 'elastic.enabled:=false',
+                 'step_queue_size:=2000', f'mcap_path:={mcap_path}', 'mcap_split_size_mb:=0.3',
+                 'diagnostics_period_s:=0.2')
+    try:
+        listener.wait_ready(node)
+        run_engine('cycles:=3', 'rate_factor:=1.0', 'block_samples:=72')
+        assert listener.wait_solved(433, node)
+    finally:
+        stop_cleanly(node, log_path)
+    pieces = mcap_read.log_files(run_dir)
+    assert len(pieces) >= 3 and pieces[-1] == mcap_path
+    text = log_path.read_text()
+    for piece in pieces[:-1]:
+        assert f'finished as {piece};' in text
+        assert piece.stat().st_size < 300_000 + (2 << 20)    # the size, and a chunk at most
+    for piece in pieces:
+        assert mcap_read.unfinished_warnings(piece) == []     # each one finished
+        assert '/skirt/state' in mcap_read.read_topics(piece)  # and whole on its own
+    states = [m.decode() for m in mcap_read.read_messages(run_dir, ['/skirt/state'])]
+    assert [s.crank_angle_deg for s in states] == [5.0 * (k % 144) for k in range(433)]
+    counts = topic_counts(run_dir)
+    assert counts['/engine/crank_pressure_block'] == 31 and counts['/skirt/cycle'] == 3
 
 
 # -- the input transport: a receive thread held off the CPU -------------------------------
@@ -312,8 +343,7 @@ def test_partial_first_cycle_is_flagged_and_reaches_a_late_joiner(listener, ros_
         # from 360 deg: cycle 0 has the 72 steps from 360 to 715 deg; cycle 1 is whole
         run_engine('cycles:=2', 'rate_factor:=1.0', 'start_angle_deg:=360.0',
                    'wait_for_subscribers:=1')
-        assert listener.wait(lambda: (d := listener.solver_diag()) is not None and {
-            kv.key: kv.value for kv in d.values}.get('steps_solved') == '289', 60, node)
+        assert listener.wait_solved(289, node)
         # subscribed after both summaries were published: transient local delivers them
         late = []
         listener.node.create_subscription(CycleSummary, '/skirt/cycle', late.append,
