@@ -81,13 +81,22 @@ def qos_from_record(profiles):
     return QoSProfile(depth=depth, reliability=reliability, durability=durability)
 
 
-def recorded_inputs(path, recorded):
-    """Return the engine inputs a log has messages on (replay's default topics)."""
-    inputs = [t for t in DEFAULT_TOPICS if t in recorded and recorded[t].message_count]
-    if not inputs:
-        raise ValueError(f'{path}: no messages on the engine inputs {list(DEFAULT_TOPICS)} '
-                         f'(recorded: {sorted(recorded)}); name others with --topics')
-    return inputs
+def topics_to_play(path, recorded, topics=None):
+    """
+    Return the topics to replay of a log whose read_topics are recorded; ValueError if bad.
+
+    None: the engine inputs the log has messages on (replay's default topics).
+    """
+    if topics is None:
+        topics = [t for t in DEFAULT_TOPICS if t in recorded and recorded[t].message_count]
+        if not topics:
+            raise ValueError(f'{path}: no messages on the engine inputs {list(DEFAULT_TOPICS)} '
+                             f'(recorded: {sorted(recorded)}); name others with --topics')
+    missing = [t for t in topics if t not in recorded]
+    if missing:
+        raise ValueError(f'{path}: topics {missing} not in the log '
+                         f'(recorded: {sorted(recorded)})')
+    return list(topics)
 
 
 class Replayer:
@@ -101,13 +110,7 @@ class Replayer:
             raise ValueError('--start must be >= 0 and --duration > 0 [s]')
         self.node, self.path, self.rate, self.loop = node, path, float(rate), loop
         recorded = mcap_read.read_topics(path)
-        if topics is None:
-            topics = recorded_inputs(path, recorded)
-        missing = [t for t in topics if t not in recorded]
-        if missing:
-            raise ValueError(f'{path}: topics {missing} not in the log '
-                             f'(recorded: {sorted(recorded)})')
-        self.topics = list(topics)
+        self.topics = topics_to_play(path, recorded, topics)
         remaps = remaps or {}
         self.publishers = {}
         for topic in self.topics:
@@ -284,13 +287,7 @@ def check_arguments(args):
     for name in ('wait_subscribers', 'delay', 'wait_for_node'):
         if not getattr(args, name) >= 0:    # NaN too
             raise ValueError(f'--{name.replace("_", "-")} {getattr(args, name)}: must be >= 0 [s]')
-    recorded = mcap_read.read_topics(args.log)
-    if args.topics is None:
-        args.topics = recorded_inputs(args.log, recorded)
-    missing = [t for t in args.topics if t not in recorded]
-    if missing:
-        raise ValueError(f'{args.log}: topics {missing} not in the log '
-                         f'(recorded: {sorted(recorded)})')
+    args.topics = topics_to_play(args.log, mcap_read.read_topics(args.log), args.topics)
     return remaps
 
 

@@ -341,6 +341,21 @@ def _update_set(free, cav, p, theta, seen, n_seen):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def mark_free(free, dir_lo, dir_hi):
+    """
+    Mark a land's free nodes in free (n_s, n_c); return its free columns j0:j1.
+
+    p = 0 is imposed on the two end rows and on each c edge with a Dirichlet condition.
+    """
+    n_s, n_c = free.shape
+    j0 = 1 if (dir_lo and n_c > 1) else 0
+    j1 = n_c - 1 if (dir_hi and n_c > 1) else n_c
+    free[:, :] = False
+    free[1:n_s - 1, j0:j1] = True
+    return j0, j1
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, guess,
                 guess_z, guess_scale, guess_cav, dx, z_out, solved_cav, work, flow):
     """
@@ -368,11 +383,8 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
         w_c[0] = w_c[-1] = 0.5 * dc
     else:
         w_c[0] = 1.0
-    j0 = 1 if (dir_lo and n_c > 1) else 0
-    j1 = n_c - 1 if (dir_hi and n_c > 1) else n_c
     free = work.free
-    free[:, :] = False
-    free[1:n_s - 1, j0:j1] = True
+    j0, j1 = mark_free(free, dir_lo, dir_hi)
     # Conductances, Couette fluxes of full faces and storage (reynolds.Problem). A face's
     # viscosity is the mean of its two nodes' (the series resistance of the half cells).
     g_s, couette, g_c, store = work.g_s, work.couette, work.g_c, work.store
@@ -654,9 +666,7 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
         return status, None, None, None, None
     free = np.zeros(cav.shape, dtype=np.bool_)
     for k in range(n_lands):
-        j0 = 1 if (dirichlet_c[k, 0] and n_c > 1) else 0
-        j1 = n_c - 1 if (dirichlet_c[k, 1] and n_c > 1) else n_c
-        free[k, 1:n_s - 1, j0:j1] = True
+        mark_free(free[k], dirichlet_c[k, 0], dirichlet_c[k, 1])
     return OK, p, theta, pressure_derivatives(z, scales, solved, free), (z, scales, solved)
 
 

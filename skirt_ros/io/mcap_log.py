@@ -501,11 +501,14 @@ class McapLogger:
         """Finish the file, move it to its numbered name, go on in a new one at the path."""
         self._finish()
         done = self._writer
-        self._before[0] += done.messages_on_disk
-        self._before[1] += done.bytes_written
         self.pieces.append(rotate_existing(self.path))
-        self._writer = McapFileWriter(self.path, chunk_size_bytes=self._chunk_size_bytes,
-                                      compression=self._compression)
+        writer = McapFileWriter(self.path, chunk_size_bytes=self._chunk_size_bytes,
+                                compression=self._compression)
+        # Back to back, the new file first: the counters other threads read never hold a
+        # piece twice (for an instant they may lack the one just finished).
+        self._writer = writer
+        self._before = [self._before[0] + done.messages_on_disk,
+                        self._before[1] + done.bytes_written]
         for topic, item in registered.items():  # each piece reads on its own
             channels[topic] = self._add_channel(item)
             self._topics[topic][3] = 0

@@ -24,6 +24,8 @@ BLOCK_TOPIC = topics.absolute(topics.CRANK_PRESSURE_BLOCK)
 STATE_TOPIC = topics.absolute(topics.STATE)
 FILM_TOPIC = topics.absolute(topics.FILM)
 CYCLE_TOPIC = topics.absolute(topics.CYCLE)
+# Where an EngineSample of each kind was recorded (and is copied to).
+TOPIC_OF_KIND = {'crank': CRANK_TOPIC, 'pressure': PRESSURE_TOPIC, 'block': BLOCK_TOPIC}
 
 
 @dataclass(frozen=True)
@@ -209,6 +211,5 @@ class _InputCopy:
         while self.pending is not None and (log_time_ns is None
                                             or self.pending.log_time_ns <= log_time_ns):
             p = self.pending
-            topic = {'crank': CRANK_TOPIC, 'pressure': PRESSURE_TOPIC}.get(p.kind, BLOCK_TOPIC)
-            self.logger.write(topic, p.message, p.log_time_ns, p.stamp_ns)
+            self.logger.write(TOPIC_OF_KIND[p.kind], p.message, p.log_time_ns, p.stamp_ns)
             self.pending = next(self.samples, None)

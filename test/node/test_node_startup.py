@@ -45,10 +45,10 @@ def ros_cmd(module, *params):
     return cmd
 
 
-def start(module, log_path, *params):
+def start(module, log_path, *params, preexec_fn=None):
     log = open(log_path, 'w')
     return subprocess.Popen(ros_cmd(module, *params), env=os.environ.copy(), stdout=log,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=preexec_fn)
 
 
 def stop_cleanly(node, log_path):
@@ -221,12 +221,9 @@ def test_a_log_that_cannot_grow_is_said_once_and_the_node_goes_on(listener, tmp_
     limit = 10 << 20
     mcap_path = tmp_path / 'run.mcap'
     log_path = tmp_path / 'node.log'
-    with open(log_path, 'w') as log:
-        node = subprocess.Popen(
-            ros_cmd('skirt_ros.skirt_node', 'elastic.enabled:=false', 'step_queue_size:=4000',
-                    f'mcap_path:={mcap_path}', 'diagnostics_period_s:=0.2'),
-            env=os.environ.copy(), stdout=log, stderr=subprocess.STDOUT, text=True,
-            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    node = start('skirt_ros.skirt_node', log_path, 'elastic.enabled:=false',
+                 'step_queue_size:=4000', f'mcap_path:={mcap_path}', 'diagnostics_period_s:=0.2',
+                 preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
     cycles = 30     # about 0.5 MB of log a cycle: 15 MB
     try:
         listener.wait_ready(node)
