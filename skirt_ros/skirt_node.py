@@ -211,6 +211,8 @@ class SkirtSolverNode(Node):
         self.sinks.close()
         if self.mcap is not None:
             self.mcap.close()
+            # The writer may have finished a piece, or failed, since the last diagnostics.
+            self._report_logging()
         return stopped
 
     # -- inputs (executor thread) --------------------------------------------------------
@@ -319,7 +321,8 @@ class SkirtSolverNode(Node):
         A write error (a full disk, a file size limit) stops the log for good: said once.
         Messages dropped without one (the writer's queue full: the disk slower than the
         node's output) are said at most once per warn_throttle_s, when more were dropped.
-        Each finished piece of a split log (mcap_split_size_mb) is named once.
+        Each finished piece of a split log (mcap_split_size_mb) is named once. Called
+        with each /diagnostics and once more when the log is closed.
         """
         if self.mcap is None:
             return

@@ -453,6 +453,10 @@ class McapLogger:
                 elif item[0] == 'msg':
                     _, topic, log_ns, pub_ns, data = item
                     if self._writer is not None and self.error is None:
+                        # Split before a message, not after a chunk: no piece is empty.
+                        if (self.split_size_bytes and self._writer.messages_on_disk
+                                and self._writer.bytes_written >= self.split_size_bytes):
+                            self._next_piece(registered, channels)
                         seq = sequences[topic] = sequences.get(topic, 0) + 1
                         self._topics[topic][3] += 1
                         self._writer.add_message(channels[topic], seq, log_ns, pub_ns, data)
@@ -470,11 +474,6 @@ class McapLogger:
                     if self._writer is not None and self.error is None:
                         self._writer.flush_chunk()
                     next_flush = time.monotonic() + self.flush_interval_s
-                # A piece holds at least one chunk of messages, whatever the size asked.
-                if (self.split_size_bytes and self._writer is not None and self.error is None
-                        and self._writer.messages_on_disk
-                        and self._writer.bytes_written >= self.split_size_bytes):
-                    self._next_piece(registered, channels)
             except OSError as exc:
                 self.error = (f'MCAP log {self.path}: write failed: {exc.strerror or exc}; '
                               f'logging stopped, the file holds what was written before')
