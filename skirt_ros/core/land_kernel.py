@@ -40,7 +40,7 @@ MAX_SET_ITERATIONS = 200
 # solves of 2 lands, each needing ~20 arrays.
 LandWork = namedtuple('LandWork', [
     'h', 'mu', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store', 'seen',
-    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'gt', 'bb'])
+    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'bb'])
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -55,8 +55,7 @@ def land_work(n_s, n_c, n_x):
         np.empty(grid), np.empty((4, n_s, n_c), dtype=np.bool_), np.zeros(1, dtype=np.int64),
         np.empty(n * (2 * n_c + 1)), np.empty(n), np.empty(grid),
         np.empty(grid, dtype=np.bool_), np.empty(grid, dtype=np.bool_),
-        np.empty(grid), np.empty(grid), np.empty(grid),
-        np.empty((n_s, n_c, n_x)), np.empty(n * n_x))
+        np.empty(grid), np.empty(grid), np.empty(grid), np.empty(n * n_x))
 
 
 # Bandwidths with a compiled version of their own (inner loops of constant length, about
@@ -357,20 +356,21 @@ def mark_free(free, dir_lo, dir_hi):
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, guess,
-                guess_z, guess_scale, guess_cav, dx, z_out, solved_cav, work, flow):
+                guess_z, guess_scale, guess_cav, dx, gt, z_out, solved_cav, work, flow):
     """
     One land: active-set solve at film h, then the solution per unit of each film dh_dx[j].
 
     Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
     enter the right-hand side), numbered c fastest: a band of width n_free_c. The
-    land's film h, viscosity mu [Pa s], films dh_dx and history r_hist are in work
-    (h, mu, gt, r_hist); the fields come back in work (p, theta), the solution per unit
+    land's film h, viscosity mu [Pa s] and history r_hist are in work (h, mu, r_hist),
+    its films in gt (n_s, n_c, n_x; films_by_land); the fields come back in work
+    (p, theta), the solution per unit
     film in z_out[1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
     factors (flow_factors.py).
     """
     h, mu, r_hist, p, theta = work.h, work.mu, work.r_hist, work.p, work.theta
     n_s, n_c = h.shape
-    n_x = work.gt.shape[2]
+    n_x = gt.shape[2]
     hh = work.hh
     for i in range(n_s):
         for j in range(n_c):
@@ -468,7 +468,7 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     # all films in one block solve. Free cell (i, j) gets the Couette flux of films g_j
     # through faces i - 1 and i, then the storage term: the arithmetic of the Python path.
     bb = work.bb[:n * n_x]      # (n, n_x) flat, film index fastest
-    _film_rhs_block(work.gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0,
+    _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0,
                     j1, hh, flow)
     _solve_block(ab, nf_c, bb.reshape((n, n_x)), rhs)
     _spread_block(bb, z_out, j0, j1)
@@ -605,11 +605,32 @@ def _assemble(ab, rhs, g_s, g_c, couette, store, r_hist, storage_per_s, u, p_sca
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c, cav,
-                 use_guess, guess_z, guess_scale, guess_cav, dx, work, flow):
-    """Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h and mu."""
+def films_by_land(dh_dx, lo, hi, out):
+    """
+    Copy films lo:hi of dh_dx (n_x, n_s, n_lands n_c) into out (n_lands, n_s, n_c, n_x).
+
+    The film index fastest, as _film_rhs_block reads them. A sub-step's films do not
+    change over its Newton trials, nor the mode shapes over a step, so the stepper
+    copies the rates' films once per sub-step and the modes' once per step.
+    """
+    n_lands, n_s, n_c, _ = out.shape
+    for k in range(n_lands):
+        for i in range(n_s):
+            for j in range(n_c):
+                for m in range(lo, hi):
+                    out[k, i, j, m] = dh_dx[m, i, k * n_c + j]
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _solve_lands(h, films, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c,
+                 cav, use_guess, guess_z, guess_scale, guess_cav, dx, work, flow):
+    """
+    Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h and mu.
+
+    films: the films per unit of each unknown by land (films_by_land).
+    """
     n_lands, n_s, n_c = cav.shape
-    n_x = dh_dx.shape[0]
+    n_x = films.shape[3]
     p = np.empty(h.shape)
     theta = np.empty(h.shape)
     z = np.empty((n_lands, n_x + 1, n_s, n_c))
@@ -620,17 +641,11 @@ def _solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
         lo, hi = k * n_c, (k + 1) * n_c
         work.h[:, :] = h[:, lo:hi]
         work.mu[:, :] = mu[:, lo:hi]
-        gt = work.gt
-        for m in range(n_x):
-            for i in range(n_s):
-                g_mi = dh_dx[m, i]
-                for j in range(n_c):
-                    gt[i, j, m] = g_mi[lo + j]
         work.r_hist[:, :] = r_hist[:, lo:hi]
         status, scales[k], n_k = _solve_land(
             u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c[k, 0], dirichlet_c[k, 1],
-            cav[k], use_guess, guess_z[k], guess_scale[k], guess_cav[k], dx, z[k], solved[k], work,
-            flow)
+            cav[k], use_guess, guess_z[k], guess_scale[k], guess_cav[k], dx, films[k], z[k],
+            solved[k], work, flow)
         n_factor += n_k
         if status != OK:
             return status, p, theta, z, scales, solved, n_factor
@@ -657,8 +672,10 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
         guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
         dx = np.zeros(n_x)
     mu_pa_s = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), h.shape))
+    films = np.empty((n_lands, n_s, n_c, dh_dx.shape[0]))
+    films_by_land(dh_dx, 0, dh_dx.shape[0], films)
     status, p, theta, z, scales, solved, _ = _solve_lands(
-        h, dh_dx, r_hist, mu_pa_s, float(u), float(storage_per_s), float(bdf_coefficient),
+        h, films, r_hist, mu_pa_s, float(u), float(storage_per_s), float(bdf_coefficient),
         float(ds), float(dc), dirichlet_c, cav, use, guess[0], guess[1], guess[2],
         np.asarray(dx, dtype=float), land_work(n_s, n_c, dh_dx.shape[0]),
         NO_FLOW_FACTORS if flow is None else np.asarray(flow, dtype=float))

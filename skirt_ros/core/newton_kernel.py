@@ -22,13 +22,14 @@ from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ra
 from skirt_ros.core.step_kernels import load_derivatives, pressure_loads, shear_sums
 
 # What one sub-step gives the Newton: the film h = h_base_m + sum_j x_j dh_dx[j] per
-# unit of each unknown x_j, the BDF history (r_hist_m; bdf_coefficient: BDF2's leading
+# unit of each unknown x_j (and the same films by land for the land solves,
+# land_kernel.films_by_land), the BDF history (r_hist_m; bdf_coefficient: BDF2's leading
 # coefficient, 1 for backward Euler), the inertia terms, the external load and the oil:
 # mu_pa_s at the film temperature, its rheology over the film (rheology.FilmRheology) and
 # the pressure its viscosity sees (the last accepted sub-step's: lagged_pressure_pa).
 Case = namedtuple('Case', [
-    'h_base_m', 'dh_dx', 'r_hist_m', 'mass_term', 'inertia', 'ext_force_n', 'ext_moment_nm',
-    'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'storage_per_s',
+    'h_base_m', 'dh_dx', 'films_by_land', 'r_hist_m', 'mass_term', 'inertia', 'ext_force_n',
+    'ext_moment_nm', 'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'storage_per_s',
     'bdf_coefficient', 'dt_s', 'modes', 'compliance_m_per_n', 'modal_weights', 'rheology',
     'lagged_pressure_pa'])
 
@@ -169,7 +170,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     mu = viscosity_pa_s(h, case)
     dx = x - guess.x if use_guess else np.zeros(x.shape[0])
     status, p, theta, z, scales, solved, n_factor = _solve_lands(
-        h, dh_dx, case.r_hist_m, mu, case.u_liner_m_s, case.storage_per_s,
+        h, case.films_by_land, case.r_hist_m, mu, case.u_liner_m_s, case.storage_per_s,
         case.bdf_coefficient,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
         use_guess, guess.z, guess.scales, guess.solved, dx, work, skirt.flow_factors)

@@ -20,7 +20,7 @@ import numpy as np
 
 from skirt_ros.core.dynamics import external_load, gas_force_of_n
 from skirt_ros.core.kinematics import crank_state
-from skirt_ros.core.land_kernel import land_work
+from skirt_ros.core.land_kernel import films_by_land, land_work
 from skirt_ros.core.newton_kernel import blank_state, Case, modal_weights, Settings, Skirt
 from skirt_ros.core.newton_kernel import solve_substep, SUBSTEPS, viscosity_pa_s
 from skirt_ros.core.rheology import CST_TO_M2_S, FilmRheology, liner_temperature_at_c
@@ -249,6 +249,11 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     blank = blank_state(h_rigid_m.shape, n_x, n_modes, n_lands)
     no_pressure = np.zeros(h_rigid_m.shape)
     weights = modal_weights(modes, skirt.node_area_m2)
+    # The films per unit of each unknown, the modes' fixed; the rates' set per sub-step.
+    dh_dx = np.empty((n_x,) + h_rigid_m.shape)
+    dh_dx[2:] = modes
+    films = np.empty((n_lands, n_s, n_c, n_x))
+    films_by_land(dh_dx, 2, n_x, films)
     iterations, converged, e_finite = 0, True, True
     e, rate, content = state.e_m, state.e_rate_m_s, state.content_m
     for k in range(n_sub):
@@ -267,10 +272,9 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
             e_hist[:] = e
             rate_hist[:] = rate
         # Unknowns x: the two eccentricity rates, then the elastic mode amplitudes [m].
-        dh_dx = np.empty((n_x,) + h_rigid_m.shape)
         dh_dx[0] = dh_de[0] * (dt_s / bdf_coefficient)
         dh_dx[1] = dh_de[1] * (dt_s / bdf_coefficient)
-        dh_dx[2:] = modes
+        films_by_land(dh_dx, 0, 2, films)
         x_last = np.empty(n_x)
         x_last[:2] = rate
         x_last[2:] = state.amplitudes_m
@@ -285,7 +289,7 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
                     dh_de[1, i, j] * e_hist[1]
         # The viscosity sees the pressure of the last accepted sub-step (lagged; none at first).
         lagged_p = state.field_pressure_pa[1] if state.n_fields[0] > 0 else no_pressure
-        case = Case(h_base, dh_dx, r_hist, mass_term, inertia, loads.ext_force_n[k],
+        case = Case(h_base, dh_dx, films, r_hist, mass_term, inertia, loads.ext_force_n[k],
                     loads.ext_moment_nm[k], loads.mu_pa_s[k], loads.u_liner_m_s[k],
                     loads.contact_shear[k], loads.tan_conrod[k], 1.0 / dt_s,
                     bdf_coefficient, dt_s, modes, compliance, weights,
