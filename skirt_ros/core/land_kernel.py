@@ -365,7 +365,7 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     land's film h, viscosity mu [Pa s] and history r_hist are in work (h, mu, r_hist),
     its films in gt (n_s, n_c, n_x; films_by_land); the fields come back in work
     (p, theta), the solution per unit
-    film in z_out[1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
+    film in z_out[:, :, 1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
     factors (flow_factors.py).
     """
     h, mu, r_hist, p, theta = work.h, work.mu, work.r_hist, work.p, work.theta
@@ -426,9 +426,9 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
             finite = True
             for i in range(n_s):
                 for j in range(n_c):
-                    z_ij = guess_z[0, i, j]
+                    z_ij = guess_z[i, j, 0]
                     for k in range(n_x):
-                        z_ij += dx[k] * guess_z[k + 1, i, j]
+                        z_ij += dx[k] * guess_z[i, j, k + 1]
                     zg[i, j] = z_ij
                     active[i, j] = free[i, j] and not guess_cav[i, j]
                     finite = finite and np.isfinite(z_ij)
@@ -462,7 +462,9 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
             break
     if not settled:
         return UNSETTLED, p_scale, n_factor
-    z_out[0] = z0
+    for i in range(n_s):
+        for j in range(n_c):
+            z_out[i, j, 0] = z0[i, j]
     solved_cav[:, :] = solved
     # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition),
     # all films in one block solve. Free cell (i, j) gets the Couette flux of films g_j
@@ -519,17 +521,20 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved,
 
 @njit(cache=True, nogil=True, error_model='numpy')
 def _spread_block(bb, z_out, j0, j1):
-    """Films' solutions bb (n, n_x) flat onto z_out[1:] (0 at imposed nodes)."""
-    n_x = z_out.shape[0] - 1
-    n_s = z_out.shape[1]
+    """Films' solutions bb (n, n_x) flat onto z_out[:, :, 1:] (0 at imposed nodes)."""
+    n_s, n_c, n_z = z_out.shape
+    n_x = n_z - 1
     nf_c = j1 - j0
-    z_out[1:] = 0.0
     ux = uint64(n_x)
-    for i in range(1, n_s - 1):
-        for j in range(j0, j1):
-            src = uint64((i - 1) * nf_c + j - j0) * ux
-            for k in range(n_x):
-                z_out[k + 1, i, j] = bb[src + uint64(k)]
+    for i in range(n_s):
+        for j in range(n_c):
+            if 0 < i < n_s - 1 and j0 <= j < j1:
+                src = uint64((i - 1) * nf_c + j - j0) * ux
+                for k in range(n_x):
+                    z_out[i, j, k + 1] = bb[src + uint64(k)]
+            else:
+                for k in range(n_x):
+                    z_out[i, j, k + 1] = 0.0
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -633,7 +638,7 @@ def _solve_lands(h, films, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
     n_x = films.shape[3]
     p = np.empty(h.shape)
     theta = np.empty(h.shape)
-    z = np.empty((n_lands, n_x + 1, n_s, n_c))
+    z = np.empty((n_lands, n_s, n_c, n_x + 1))    # node by node, the films fastest
     scales = np.empty(n_lands)
     solved = np.empty(cav.shape, dtype=np.bool_)
     n_factor = 0
@@ -669,7 +674,7 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
     use = guess is not None
     if not use:     # placeholders of the right types
         n_x = dh_dx.shape[0]
-        guess = (np.zeros((n_lands, n_x + 1, n_s, n_c)), np.ones(n_lands), cav.copy())
+        guess = (np.zeros((n_lands, n_s, n_c, n_x + 1)), np.ones(n_lands), cav.copy())
         dx = np.zeros(n_x)
     mu_pa_s = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), h.shape))
     films = np.empty((n_lands, n_s, n_c, dh_dx.shape[0]))
@@ -692,10 +697,10 @@ def pressure_derivatives(z, scales, solved, free):
     """
     Return dp/dx_j (n_x, n_s, n_lands * n_c) of the lands' superposition data [Pa per unit].
 
-    The pressure's part of z[k, 1 + j] times the land's scale at its active (free, not
+    The pressure's part of z[k, :, :, 1 + j] times the land's scale at its active (free, not
     cavitated) nodes, 0 elsewhere: the product _solve_land's films were scaled by.
     """
-    n_lands, n_z, n_s, n_c = z.shape
+    n_lands, n_s, n_c, n_z = z.shape
     dp = np.zeros((n_z - 1, n_s, n_lands * n_c))
     for k in range(n_lands):
         scale = scales[k]
@@ -703,5 +708,5 @@ def pressure_derivatives(z, scales, solved, free):
             for i in range(n_s):
                 for j in range(n_c):
                     if free[k, i, j] and not solved[k, i, j]:
-                        dp[f, i, k * n_c + j] = z[k, f + 1, i, j] * scale
+                        dp[f, i, k * n_c + j] = z[k, i, j, f + 1] * scale
     return dp

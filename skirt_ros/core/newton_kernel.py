@@ -46,7 +46,8 @@ Settings = namedtuple('Settings', [
     'eccentricity_tolerance_m', 'max_iterations', 'switch_tolerance', 'superposition_steps',
     'min_film_m', 'trust_ratio'])
 
-# One solved trial. z, scales, solved: the lands' superposition data (land_kernel).
+# One solved trial. z, scales, solved: the lands' superposition data (land_kernel; z is
+# (n_lands, n_s, n_c, 1 + n_x): per node its solution, then its solution per unit of each film).
 State = namedtuple('State', [
     'ok', 'x', 'h', 'p', 'theta', 'p_c', 'friction', 'force', 'moment', 'modal', 'residual',
     'jacobian', 'z', 'scales', 'solved'])
@@ -157,7 +158,7 @@ def _load_jacobian(z, scales, dpc_dh, g, solved, case, skirt):
         k, j = jj // n_c, jj % n_c
         active = skirt.land_free[k, i, j] and not solved[k, i, j]
         for f in range(n_films):
-            dp = z[k, f + 1, i, j] * scales[k] if active else 0.0
+            dp = z[k, i, j, f + 1] * scales[k] if active else 0.0
             films[q, f] = dp + dpc[node] * g_flat[f, node]
     return weights @ films
 
@@ -324,9 +325,9 @@ def _predicted(state, x, case, skirt, settings):
         for i in range(n_s):
             for j in range(n_c):
                 if free[i, j] and not cav[i, j]:
-                    z_ij = z[0, i, j]
+                    z_ij = z[i, j, 0]
                     for m in range(n_x):
-                        z_ij += d_x[m] * z[m + 1, i, j]
+                        z_ij += d_x[m] * z[i, j, m + 1]
                     p[i, k * n_c + j] = z_ij * scale
                     p_abs = max(p_abs, abs(z_ij * scale))
                     ok = ok and np.isfinite(z_ij)
@@ -337,9 +338,9 @@ def _predicted(state, x, case, skirt, settings):
             for j in range(n_c):
                 jj = k * n_c + j
                 if cav[i, j]:
-                    z_ij = z[0, i, j]
+                    z_ij = z[i, j, 0]
                     for m in range(n_x):
-                        z_ij += d_x[m] * z[m + 1, i, j]
+                        z_ij += d_x[m] * z[i, j, m + 1]
                     th = 1.0
                     if h[i, jj] > 0.0:
                         th = z_ij * state.h[i, jj] / h[i, jj]
@@ -404,7 +405,7 @@ def _field_guess(x, p_guess, theta_guess, sets, template):
         for i in range(n_s):
             for j in range(n_c):
                 jj = k * n_c + j
-                z[k, 0, i, j] = theta_guess[i, jj] if sets[k, i, j] else p_guess[i, jj]
+                z[k, i, j, 0] = theta_guess[i, jj] if sets[k, i, j] else p_guess[i, jj]
     return State(True, x, template.h, template.p, template.theta, template.p_c,
                  template.friction, 0.0, 0.0, template.modal, template.residual,
                  template.jacobian, z, np.ones(n_lands), sets.copy())
@@ -417,7 +418,7 @@ def blank_state(shape, n_x, n_modes, n_lands):
     n_c = n_all // n_lands
     return State(False, np.zeros(n_x), np.ones(shape), np.zeros(shape), np.ones(shape),
                  np.zeros(shape), np.zeros(5), 0.0, 0.0, np.zeros(n_modes), np.zeros(n_x),
-                 np.zeros((n_x, n_x)), np.zeros((n_lands, n_x + 1, n_s, n_c)),
+                 np.zeros((n_x, n_x)), np.zeros((n_lands, n_s, n_c, n_x + 1)),
                  np.ones(n_lands), np.zeros((n_lands, n_s, n_c), dtype=np.bool_))
 
 
