@@ -7,7 +7,10 @@ largest hydrodynamic and contact pressure and periodic residual, with the
 solver's work counters. With --reference FILE (the JSON of an earlier run,
 e.g. of main), also prints each figure's largest relative difference and
 exits 1 when one exceeds --tolerance (0.1 %).
+With --set KEY=VALUE (repeatable) every case runs with that override too, e.g. a
+solver tolerance against a run with a tighter one.
 Usage: python benchmarks/check_cycle_figures.py [--cycles 3] [--reference ref.json]
+       [--set KEY=VALUE ...]
 """
 
 import argparse
@@ -78,10 +81,12 @@ def main(argv=None):
                         help='an earlier run of this script to compare with')
     parser.add_argument('--tolerance', type=float, default=1e-3,
                         help='largest relative difference allowed (default 0.1 %%)')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='an override for every case (repeatable)')
     args = parser.parse_args(argv)
     names = args.case or list(CASES)
-    result = {name: run_case(CASES[name], args.cycles) for name in names}
-    out = {'cases': result}
+    result = {name: run_case(CASES[name] + args.set, args.cycles) for name in names}
+    out = {'cases': result, 'overrides': args.set}
     rc = 0
     if args.reference:
         with open(args.reference) as f:

@@ -1,13 +1,14 @@
 """
-Grid and time-step convergence of the cycle results (a table anyone can rerun).
+Grid, time-step and tolerance convergence of the cycle results (a table anyone can rerun).
 
-Three studies from the same configuration: grids coarse / default / fine
+Four studies from the same configuration: grids coarse / default / fine
 with the configured stepping; the circumferential nodes alone (the axial ones
-kept), which is where the default grid is leanest; and the configured stepping
+kept), which is where the default grid is leanest; the configured stepping
 (finer in the firing window) beside uniform steps of 5, 2.5, 1 and 0.5 deg
-(solver sub-steps inside the 5 deg cadence) on the default grid. Each case
+(solver sub-steps inside the 5 deg cadence) on the default grid; and the
+superposition steps' solver.pressure_tolerance, loose to tight. Each case
 runs until periodic; the table gives each figure and its difference from the
-finest case of its study.
+finest (tightest) case of its study, and the land solves per step it took.
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -17,9 +18,12 @@ from skirt_ros.cli.json_output import check_json_path, write_json
 from skirt_ros.cli.number_lists import number_list
 from skirt_ros.cli.sim import add_config_arguments, integer_at_least, load_case
 from skirt_ros.core.config import ConfigError
+from skirt_ros.core.newton_kernel import LAND_SOLVES
 from skirt_ros.core.runner import run_cycles
+from skirt_ros.core.simulation import Simulation
 
 FIGURES = ('min_moft_m', 'max_hydrodynamic_pressure_pa', 'mean_power_loss_w', 'fmep_pa')
+STUDIES = ('grid', 'circumferential', 'time', 'tolerance')
 
 
 def add_arguments(parser):
@@ -32,6 +36,11 @@ def add_arguments(parser):
                         '(default 0.5,1,2,4)')
     parser.add_argument('--substeps', default='1,2,5,10',
                         help='sub-steps per cadence step of the time study (default 1,2,5,10)')
+    parser.add_argument('--pressure-tolerances', default='1e-3,5e-4,1e-4,1e-5',
+                        help='solver.pressure_tolerance values of the tolerance study, the '
+                        'tightest last (default 1e-3,5e-4,1e-4,1e-5)')
+    parser.add_argument('--studies', default=','.join(STUDIES),
+                        help=f'the studies to run (default {",".join(STUDIES)})')
     parser.add_argument('--jobs', type=integer_at_least(1), default=2,
                         help='cases run in parallel')
     parser.add_argument('--json', metavar='PATH', help='write the table as JSON')
@@ -41,10 +50,13 @@ def add_arguments(parser):
 def _case(args):
     """Run one case until periodic; return its last-cycle figures."""
     config, pressure, label, study = args
-    result = run_cycles(config, pressure, until_periodic=True)
+    sim = Simulation.from_config(config)
+    result = run_cycles(config, pressure, until_periodic=True, simulation=sim)
     last = result.cycles[-1]
+    steps = len(result.cycles) * config.solver.steps_per_cycle
     row = {'study': study, 'case': label, 'cycles': len(result.cycles),
-           'periodic': bool(last.periodic), 'steps_per_second': result.steps_per_second}
+           'periodic': bool(last.periodic), 'steps_per_second': result.steps_per_second,
+           'land_solves_per_step': float(sim.solver_counts[LAND_SOLVES]) / steps}
     row.update({k: float(getattr(last, k)) for k in FIGURES})
     return row
 
@@ -68,24 +80,41 @@ def _grid_case(base, pressure, f_axial, f_circ, study):
     return (cfg, pressure, f'grid {na} x {2 * nc}', study)
 
 
-def _cases(base, pressure, grid_factors, circumferential_factors, substeps):
-    """(config, pressure, label, study) of every case."""
-    cases = [_grid_case(base, pressure, f, f, 'grid') for f in grid_factors]
-    cases += [_grid_case(base, pressure, 1.0, f, 'circumferential')
-              for f in circumferential_factors]
-    for n in substeps:
-        cfg = base.updated({'solver.substeps': n, 'solver.firing_substeps': n})
-        step = base.solver.step_deg / n
-        cases.append((cfg, pressure, f'step {step:g} deg', 'time'))
-    # The configured stepping (finer in the firing window), against the uniform steps.
-    cases.insert(len(grid_factors) + len(circumferential_factors),
-                 (base, pressure, 'configured steps', 'time'))
+def _cases(base, pressure, studies, grid_factors, circumferential_factors, substeps,
+           tolerances):
+    """(config, pressure, label, study) of every case of the studies named."""
+    cases = []
+    if 'grid' in studies:
+        cases += [_grid_case(base, pressure, f, f, 'grid') for f in grid_factors]
+    if 'circumferential' in studies:
+        cases += [_grid_case(base, pressure, 1.0, f, 'circumferential')
+                  for f in circumferential_factors]
+    if 'time' in studies:
+        # The configured stepping (finer in the firing window), against the uniform steps.
+        cases.append((base, pressure, 'configured steps', 'time'))
+        for n in substeps:
+            cfg = base.updated({'solver.substeps': n, 'solver.firing_substeps': n})
+            step = base.solver.step_deg / n
+            cases.append((cfg, pressure, f'step {step:g} deg', 'time'))
+    if 'tolerance' in studies:
+        for t in tolerances:
+            cfg = base.updated({'solver.pressure_tolerance': t})
+            cases.append((cfg, pressure, f'pressure_tolerance {t:g}', 'tolerance'))
     return cases
+
+
+def _studies(text):
+    """Return the studies named in a comma-separated list (each one of STUDIES)."""
+    names = [part.strip() for part in text.split(',')]
+    for name in names:
+        if name not in STUDIES:
+            raise ValueError(f'--studies {text!r}: {name!r} is not one of {", ".join(STUDIES)}')
+    return names
 
 
 def _with_differences(rows):
     """Add each figure's relative difference from the finest case of its study."""
-    for study in ('grid', 'circumferential', 'time'):
+    for study in STUDIES:
         group = [r for r in rows if r['study'] == study]
         if not group:
             continue
@@ -98,10 +127,11 @@ def _with_differences(rows):
 
 def markdown(rows):
     """Return the table as Markdown."""
-    head = '| study | case | cycles | ' + ' | '.join(FIGURES) + ' |'
-    lines = [head, '|' + '---|' * (3 + len(FIGURES))]
+    head = '| study | case | cycles | ' + ' | '.join(FIGURES) + ' | land solves per step |'
+    lines = [head, '|' + '---|' * (4 + len(FIGURES))]
     for r in rows:
         cells = [f"{r[k]:.4g} ({100 * r[k + '_rel_diff']:+.2f} %)" for k in FIGURES]
+        cells.append(f"{r['land_solves_per_step']:.2f}")
         lines.append(f"| {r['study']} | {r['case']} | {r['cycles']} | " + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
 
@@ -120,7 +150,9 @@ def run(args):
         grid_factors = _factors(args.grid_factors, '--grid-factors')
         circumferential = _factors(args.circumferential_factors, '--circumferential-factors')
         substeps = [int(x) for x in _factors(args.substeps, '--substeps', whole=True)]
-        cases = _cases(base, pressure, grid_factors, circumferential, substeps)
+        tolerances = _factors(args.pressure_tolerances, '--pressure-tolerances')
+        cases = _cases(base, pressure, _studies(args.studies), grid_factors, circumferential,
+                       substeps, tolerances)
     except (ConfigError, ValueError, OSError) as err:
         print(f'skirt convergence: {err}', file=sys.stderr)
         return 2

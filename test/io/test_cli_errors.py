@@ -83,6 +83,10 @@ REFUSED = [
      "--grid-factors '0.5,abc': 'abc' is not a number > 0"),
     (lambda f: skirt('convergence', '--substeps', '1.5'),
      "--substeps '1.5': '1.5' is not an integer >= 1"),
+    (lambda f: skirt('convergence', '--studies', 'tolerance', '--pressure-tolerances', '2'),
+     'solver.pressure_tolerance = 2.0: must be in (0, 1)'),
+    (lambda f: skirt('convergence', '--studies', 'grid,nothing'),
+     "--studies 'grid,nothing': 'nothing' is not one of grid, circumferential, time, tolerance"),
     # Refused before the run, so that the run is not lost to an output it cannot write.
     (lambda f: skirt('sim', '--rigid', '--rerun', 'save', '--rerun-target',
                      str(f['plain'] / 'x.rrd')), '--rerun-target'),
