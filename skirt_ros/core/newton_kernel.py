@@ -30,8 +30,8 @@ from skirt_ros.core.step_kernels import load_derivatives, pressure_loads, shear_
 Case = namedtuple('Case', [
     'h_base_m', 'dh_dx', 'films_by_land', 'r_hist_m', 'mass_term', 'inertia', 'ext_force_n',
     'ext_moment_nm', 'mu_pa_s', 'u_liner_m_s', 'contact_shear', 'tan_conrod', 'storage_per_s',
-    'bdf_coefficient', 'dt_s', 'modes', 'compliance_m_per_n', 'modal_weights', 'rheology',
-    'lagged_pressure_pa'])
+    'bdf_coefficient', 'dt_s', 'modes', 'compliance_m_per_n', 'modal_weights', 'load_weights',
+    'rheology', 'lagged_pressure_pa'])
 
 # What stays fixed for a Simulation: load weights, land layout, contact model, the flow
 # factors of the Reynolds equation (flow_factors.kernel_flow_factors).
@@ -93,6 +93,20 @@ def modal_weights(modes, node_area_m2):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def load_weights(w_force, w_moment, weights):
+    """Per node (nodes, 2 + n_modes): its force and moment weights, then its modal weights."""
+    n_nodes = w_force.size     # weights is (0, 0) for a rigid skirt
+    out = np.empty((n_nodes, 2 + weights.shape[0]))
+    force, moment = w_force.reshape(n_nodes), w_moment.reshape(n_nodes)
+    for node in range(n_nodes):
+        out[node, 0] = force[node]
+        out[node, 1] = moment[node]
+        for m in range(weights.shape[0]):
+            out[node, 2 + m] = weights[m, node]
+    return out
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def _residual(x, force, moment, modal, fric, case):
     """Imbalance at x: eq. 1 (inertia minus lateral loads), then a / C - V^T F per mode."""
     res = case.mass_term @ x - case.inertia
@@ -119,19 +133,20 @@ def _contact(h, skirt):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _load_jacobian(z, scales, dpc_dh, g, solved, case, skirt):
+def _load_jacobian(z, scales, dpc_dh, films_by_land, solved, case, skirt):
     """
     d(force, moment, modal forces)/d x_j of the pressure loads: film part dp_j, contact g_j.
 
     Sums only over the nodes where a derivative can be non-zero: the active nodes
     (dp_j, the scaled z of the lands' superposition data, as pressure_derivatives
     makes it) and those in contact (dpc_dh); cavitated and imposed nodes add exact
-    zeros. One matrix product of the loads' weights and the films' derivatives.
+    zeros. One matrix product of the loads' weights and the films' derivatives; both
+    are gathered node by node from arrays that hold a node's entries together
+    (case.load_weights, films_by_land, z).
     """
-    n_films = g.shape[0]
-    n_lands, n_s, n_c = solved.shape
+    n_lands, n_s, n_c, n_films = films_by_land.shape
     n_all = n_lands * n_c
-    n_modes = case.modes.shape[0]
+    n_rows = case.load_weights.shape[1]
     live = np.empty(n_s * n_all, dtype=np.int64)
     n_live = 0
     for i in range(n_s):
@@ -141,26 +156,21 @@ def _load_jacobian(z, scales, dpc_dh, g, solved, case, skirt):
                 live[n_live] = i * n_all + jj
                 n_live += 1
     if n_live == 0:
-        return np.zeros((2 + n_modes, n_films))
-    weights = np.empty((2 + n_modes, n_live))
+        return np.zeros((n_rows, n_films))
+    weights = np.empty((n_live, n_rows))
     films = np.empty((n_live, n_films))
-    n_nodes = n_s * n_all
-    w_force, w_moment = skirt.w_force.reshape(n_nodes), skirt.w_moment.reshape(n_nodes)
-    g_flat = g.reshape(g.shape[0], n_nodes)
-    dpc = dpc_dh.reshape(n_nodes)
     for q in range(n_live):
         node = live[q]
-        weights[0, q] = w_force[node]
-        weights[1, q] = w_moment[node]
-        for m in range(n_modes):
-            weights[2 + m, q] = case.modal_weights[m, node]
+        for r in range(n_rows):
+            weights[q, r] = case.load_weights[node, r]
         i, jj = node // n_all, node % n_all
         k, j = jj // n_c, jj % n_c
         active = skirt.land_free[k, i, j] and not solved[k, i, j]
+        dpc = dpc_dh[i, jj]
         for f in range(n_films):
             dp = z[k, i, j, f + 1] * scales[k] if active else 0.0
-            films[q, f] = dp + dpc[node] * g_flat[f, node]
-    return weights @ films
+            films[q, f] = dp + dpc * films_by_land[k, i, j, f]
+    return weights.T @ films
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -188,7 +198,7 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
         dp = pressure_derivatives(z, scales, solved, skirt.land_free)
         jac[:2] -= load_derivatives(dp, dpc_dh, dh_dx, skirt.w_force, skirt.w_moment)
     else:   # the elastic skirt: every row in one product over the nodes that carry load
-        loads = _load_jacobian(z, scales, dpc_dh, dh_dx, solved, case, skirt)
+        loads = _load_jacobian(z, scales, dpc_dh, case.films_by_land, solved, case, skirt)
         jac[:2] -= loads[:2]
         jac[2:] = -loads[2:]
         for k in range(n_modes):

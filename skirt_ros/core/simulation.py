@@ -471,14 +471,7 @@ class Simulation:
         substep_kernel.advance(
             self._state.buffers, self._saved.buffers, redo, restart, prev_deg, d_phi, p_prev,
             p_cyl, n_sub, omega, dt, self._model, settings, self.solver_counts, fields, figures)
-        out = figures.tolist()
-        if modes is not None and modes[1].size:
-            # np.tensordot's own arithmetic (one dot of a 1 x n row), without its 25 us of
-            # Python: the same numbers to the last bit.
-            n_modes = modes[1].size
-            self._state.elastic_m[:] = np.dot(self._state.amplitudes_m.reshape(1, n_modes),
-                                              modes[0].reshape(n_modes, -1)).reshape(
-                                                  self.grid.shape)
+        out = figures.tolist()     # the kernel also set the deformation, state.elastic_m
         k, f, m = substep_kernel.KINEMATICS, substep_kernel.FRICTION, substep_kernel.SUMMARY
         outcome = Outcome(fields[substep_kernel.FILM], fields[substep_kernel.PRESSURE],
                           fields[substep_kernel.FILL], fields[substep_kernel.CONTACT_PRESSURE],

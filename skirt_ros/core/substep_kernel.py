@@ -21,7 +21,8 @@ import numpy as np
 from skirt_ros.core.dynamics import external_load, gas_force_of_n
 from skirt_ros.core.kinematics import crank_state
 from skirt_ros.core.land_kernel import films_by_land, land_work
-from skirt_ros.core.newton_kernel import blank_state, Case, modal_weights, Settings, Skirt
+from skirt_ros.core.newton_kernel import blank_state, Case, load_weights, modal_weights
+from skirt_ros.core.newton_kernel import Settings, Skirt
 from skirt_ros.core.newton_kernel import solve_substep, SUBSTEPS, viscosity_pa_s
 from skirt_ros.core.rheology import CST_TO_M2_S, FilmRheology, liner_temperature_at_c
 from skirt_ros.core.rheology import vogel_cst
@@ -66,10 +67,13 @@ def kernel_model(engine, mass, h_rigid_m, dh_de, modes, compliance, skirt,
 
     engine: an EngineModel; skirt: a newton_kernel.Skirt. Plain tuples, since numba
     types a namedtuple argument in Python on every call (about 0.3 us per field) and
-    a plain tuple in C; advance rebuilds the namedtuples.
+    a plain tuple in C; advance rebuilds the namedtuples. The modes' load weights are
+    made here, once per model, in both layouts the Newton reads.
     """
+    weights = modal_weights(modes, skirt.node_area_m2)
+    node_weights = load_weights(skirt.w_force, skirt.w_moment, weights)
     return (tuple(engine[:-1]), tuple(engine.film_rheology), mass, h_rigid_m, dh_de, modes,
-            compliance, tuple(skirt), float(time_error_tolerance_m))
+            compliance, weights, node_weights, tuple(skirt), float(time_error_tolerance_m))
 
 
 @njit(cache=True, nogil=True)
@@ -181,8 +185,8 @@ def advance(buffers, saved_buffers, redo, restart, prev_deg, d_phi_deg, p_prev_p
     pressure goes linearly from p_prev_pa to p_cyl_pa over the sub-steps.
     figures_out (N_FIGURES,) receives the scalars, fields_out (4, *grid) the fields.
     """
-    (engine_values, rheology_values, mass, h_rigid_m, dh_de, modes, compliance, skirt_values,
-     time_error_tolerance_m) = model
+    (engine_values, rheology_values, mass, h_rigid_m, dh_de, modes, compliance, weights,
+     node_weights, skirt_values, time_error_tolerance_m) = model
     engine = EngineModel(*engine_values, FilmRheology(*rheology_values))
     skirt = Skirt(*skirt_values)
     settings = Settings(*settings_values)
@@ -201,8 +205,8 @@ def advance(buffers, saved_buffers, redo, restart, prev_deg, d_phi_deg, p_prev_p
         p_sub[k] = p_prev_pa + (p_cyl_pa - p_prev_pa) * fraction
     iterations, converged, e_finite = _substeps(
         state, saved, redo, restart, phi_rad, p_sub, omega_rad_s, engine, dt_s, mass,
-        h_rigid_m, dh_de, modes, compliance, skirt, settings, time_error_tolerance_m,
-        counters, fields_out, figures_out)
+        h_rigid_m, dh_de, modes, compliance, weights, node_weights, skirt, settings,
+        time_error_tolerance_m, counters, fields_out, figures_out)
     figures_out[ITERATIONS] = iterations
     figures_out[CONVERGED] = 1.0 if converged else 0.0
     figures_out[E_FINITE] = 1.0 if e_finite else 0.0
@@ -216,8 +220,8 @@ def advance(buffers, saved_buffers, redo, restart, prev_deg, d_phi_deg, p_prev_p
 
 @njit(cache=True, nogil=True)
 def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engine, dt_s, mass,
-              h_rigid_m, dh_de, modes, compliance, skirt, settings, time_error_tolerance_m,
-              counters, fields_out, figures_out):
+              h_rigid_m, dh_de, modes, compliance, weights, node_weights, skirt, settings,
+              time_error_tolerance_m, counters, fields_out, figures_out):
     """
     Run len(phi_rad) sub-steps of dt_s from the StepperState state, in place.
 
@@ -227,7 +231,8 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     saved: the state before the step. redo: start again from saved (a retry);
     else saved takes a copy of state first. restart: drop the BDF2 history.
     h_rigid_m: clearance plus barrel profile; dh_de (2, ...): film per unit e_t,
-    e_b; modes, compliance: the elastic modes (none for a rigid skirt).
+    e_b; modes, compliance: the elastic modes (none for a rigid skirt), weights and
+    node_weights their loads' weights (kernel_model).
     fields_out (4, *grid) receives the last sub-step's film, pressure, fill and
     contact pressure, figures_out its friction, summary and oil (FRICTION,
     SUMMARY, VISCOSITY, OIL_TEMPERATURE). Returns (iterations, converged, e finite);
@@ -248,7 +253,6 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     work = land_work(n_s, n_c, n_x)
     blank = blank_state(h_rigid_m.shape, n_x, n_modes, n_lands)
     no_pressure = np.zeros(h_rigid_m.shape)
-    weights = modal_weights(modes, skirt.node_area_m2)
     # The films per unit of each unknown, the modes' fixed; the rates' set per sub-step.
     dh_dx = np.empty((n_x,) + h_rigid_m.shape)
     dh_dx[2:] = modes
@@ -292,7 +296,7 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         case = Case(h_base, dh_dx, films, r_hist, mass_term, inertia, loads.ext_force_n[k],
                     loads.ext_moment_nm[k], loads.mu_pa_s[k], loads.u_liner_m_s[k],
                     loads.contact_shear[k], loads.tan_conrod[k], 1.0 / dt_s,
-                    bdf_coefficient, dt_s, modes, compliance, weights,
+                    bdf_coefficient, dt_s, modes, compliance, weights, node_weights,
                     engine.film_rheology, lagged_p.copy())
         # Start from the rates extrapolated linearly, else the last rates, else rest, else
         # the rates that hold the piston where it is (e stays e). The last is the hold
@@ -354,6 +358,13 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         state.n_fields[0] = min(state.n_fields[0] + 1, 2)
         e_finite = e_finite and all_finite(e_new)
         converged = _accurate(state, dt_s, e_new, time_error_tolerance_m) and converged
+    # The deformation, amplitudes times mode shapes (Simulation.elastic_m), once a step.
+    for i in range(n_s):
+        for j in range(h_rigid_m.shape[1]):
+            d = 0.0
+            for m in range(n_modes):
+                d += state.amplitudes_m[m] * modes[m, i, j]
+            state.elastic_m[i, j] = d
     fields_out[FILM] = sub.h
     fields_out[PRESSURE] = sub.p
     fields_out[FILL] = sub.theta

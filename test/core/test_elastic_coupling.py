@@ -15,7 +15,7 @@ from skirt_ros.core.step_kernels import load_derivatives
 FLAT = {'grid.n_axial': 12, 'grid.n_circumferential': 8, 'solver.substeps': 1,
         'solver.firing_window_deg': []}
 # What newton_kernel._load_jacobian reads of a sub-step's Case.
-ModalCase = namedtuple('ModalCase', ['modes', 'modal_weights'])
+ModalCase = namedtuple('ModalCase', ['load_weights'])
 
 
 @pytest.fixture(scope='module')
@@ -99,10 +99,12 @@ def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_c
         None, None, flow=skirt.flow_factors)
     _, dpc_dh = newton_kernel._contact(h, skirt)
     weights = newton_kernel.modal_weights(modes, skirt.node_area_m2)
+    by_land = np.empty(solved.shape + (films.shape[0],))
+    land_kernel.films_by_land(films, 0, films.shape[0], by_land)
+    case = ModalCase(newton_kernel.load_weights(skirt.w_force, skirt.w_moment, weights))
     # Its Python source (py_func): a compiled call with this test's ModalCase would write a
     # signature naming test.core into numba's cache index of the package.
-    got = newton_kernel._load_jacobian.py_func(z, scales, dpc_dh, films, solved,
-                                               ModalCase(modes, weights), skirt)
+    got = newton_kernel._load_jacobian.py_func(z, scales, dpc_dh, by_land, solved, case, skirt)
     every_node = (dp + dpc_dh * films).reshape(films.shape[0], -1)
     want = np.vstack([load_derivatives(dp, dpc_dh, films, skirt.w_force, skirt.w_moment),
                       weights @ every_node.T])
