@@ -358,13 +358,14 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         state.n_fields[0] = min(state.n_fields[0] + 1, 2)
         e_finite = e_finite and all_finite(e_new)
         converged = _accurate(state, dt_s, e_new, time_error_tolerance_m) and converged
-    # The deformation, amplitudes times mode shapes (Simulation.elastic_m), once a step.
-    for i in range(n_s):
-        for j in range(h_rigid_m.shape[1]):
-            d = 0.0
-            for m in range(n_modes):
-                d += state.amplitudes_m[m] * modes[m, i, j]
-            state.elastic_m[i, j] = d
+    # The deformation, amplitudes times mode shapes (Simulation.elastic_m), once a step;
+    # the modes outermost, so each pass is over contiguous nodes.
+    state.elastic_m[:, :] = 0.0
+    for m in range(n_modes):
+        a_m = state.amplitudes_m[m]
+        for i in range(n_s):
+            for j in range(h_rigid_m.shape[1]):
+                state.elastic_m[i, j] += a_m * modes[m, i, j]
     fields_out[FILM] = sub.h
     fields_out[PRESSURE] = sub.p
     fields_out[FILL] = sub.theta
