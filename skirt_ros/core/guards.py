@@ -49,12 +49,14 @@ def eccentricity_limits_m(clearance_m, profile_m, elastic_m, min_film):
     profile_m (n_axial,): barrel profile; elastic_m (n_axial, n_c): the
     deformation of the skirt (positive away from the liner).
     """
-    ends = []
-    for row in (0, -1):
-        # ndarray.max, not np.max: the same maximum without numpy's dispatch (8 us a step).
-        opening = float(elastic_m[row].max()) if elastic_m.size else 0.0
-        ends.append(clearance_m + float(profile_m[row]) + max(opening, 0.0) - min_film)
-    return tuple(ends)
+    openings = [float(elastic_m[row].max()) if elastic_m.size else 0.0 for row in (0, -1)]
+    return gap_limits_m(clearance_m, profile_m, openings, min_film)
+
+
+def gap_limits_m(clearance_m, profile_m, openings_m, min_film):
+    """eccentricity_limits_m from the largest deformation of the top and the bottom row."""
+    return tuple(clearance_m + float(profile_m[row]) + max(opening, 0.0) - min_film
+                 for row, opening in zip((0, -1), openings_m))
 
 
 # The scalars of a trial step the guards judge (one pass over the fields gives them:

@@ -55,11 +55,11 @@ SolverWork = namedtuple('SolverWork', ['factorizations', 'land_solves', 'substep
 
 # What one advance (a piece of a step) ends with: the last sub-step's fields, its friction
 # (F_f, F_f tan, M_f, film part, contact part), kinematics (a KinematicState of floats) and
-# oil, and the figures of step_kernels.field_summary plus the Couette friction (the guards'
-# and results' scalars).
+# oil, the figures of step_kernels.field_summary plus the Couette friction (the guards'
+# and results' scalars), and the largest deformation of the top and bottom rows.
 Outcome = namedtuple('Outcome', [
     'film_m', 'pressure_pa', 'fill', 'contact_pressure_pa', 'friction', 'kin', 'mu_pa_s',
-    'oil_temperature_c', 'summary'])
+    'oil_temperature_c', 'summary', 'openings_m'])
 
 
 class Simulation:
@@ -397,9 +397,9 @@ class Simulation:
         is not kept, so their eccentricities are not compared with the gap.
         """
         if self._state.amplitudes_m.size:
-            e_limits = guards.eccentricity_limits_m(
-                self.config.piston.radial_clearance_m, self.profile_m, self._state.elastic_m,
-                self._settings.min_film_m)
+            e_limits = guards.gap_limits_m(self.config.piston.radial_clearance_m,
+                                           self.profile_m, outcome.openings_m,
+                                           self._settings.min_film_m)
         else:
             e_limits = self._rigid_e_limits
         if not e_finite:
@@ -433,7 +433,7 @@ class Simulation:
             zero, full = np.zeros(h.shape), np.ones(h.shape)
             summary = step_kernels.field_summary(h, zero, p_c, full, self.grid.node_area_m2)
             self._good = Outcome(h, zero, full, p_c, (0.0,) * 5, kin, mu, temp_c,
-                                 summary + (0.0,))
+                                 summary + (0.0,), (0.0, 0.0))
         return self._good
 
     def _substeps(self, prev_deg, d_phi):
@@ -477,7 +477,8 @@ class Simulation:
                           fields[substep_kernel.FILL], fields[substep_kernel.CONTACT_PRESSURE],
                           tuple(out[f:f + 5]),
                           KinematicState(*out[k:k + 7]), out[substep_kernel.VISCOSITY],
-                          out[substep_kernel.OIL_TEMPERATURE], tuple(out[m:m + 7]))
+                          out[substep_kernel.OIL_TEMPERATURE], tuple(out[m:m + 7]),
+                          tuple(out[substep_kernel.OPENINGS:substep_kernel.OPENINGS + 2]))
         return (outcome, int(out[substep_kernel.ITERATIONS]),
                 out[substep_kernel.CONVERGED] == 1.0, out[substep_kernel.E_FINITE] == 1.0)
 

@@ -42,11 +42,12 @@ FILM, PRESSURE, FILL, CONTACT_PRESSURE = 0, 1, 2, 3
 # converged (1.0 or 0.0), e finite; FRICTION: 5 entries (F_f, F_f tan, M_f, film part,
 # contact part); SUMMARY: 7 (contact load, normal load, cavitated area, min film, max p,
 # max p_c, Couette friction), over the nodes given; KINEMATICS: 7, the
-# kinematics.KinematicState at the last sub-step's crank angle; then its oil.
+# kinematics.KinematicState at the last sub-step's crank angle; then its oil; OPENINGS: 2,
+# the largest deformation of the top and of the bottom row (the guards' gap limits).
 ITERATIONS, CONVERGED, E_FINITE = 0, 1, 2
 FRICTION, SUMMARY, KINEMATICS = 3, 8, 15
-VISCOSITY, OIL_TEMPERATURE = 22, 23
-N_FIGURES = 24
+VISCOSITY, OIL_TEMPERATURE, OPENINGS = 22, 23, 24
+N_FIGURES = 26
 
 # The engine, oil and contact as the sub-steps' loads need them (Simulation._engine_model):
 # the slider-crank (kinematics.SliderCrank.kernel_args), the liner temperatures, the oil
@@ -235,7 +236,7 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     node_weights their loads' weights (kernel_model).
     fields_out (4, *grid) receives the last sub-step's film, pressure, fill and
     contact pressure, figures_out its friction, summary and oil (FRICTION,
-    SUMMARY, VISCOSITY, OIL_TEMPERATURE). Returns (iterations, converged, e finite);
+    SUMMARY, VISCOSITY, OIL_TEMPERATURE, OPENINGS). Returns (iterations, converged, e finite);
     a sub-step whose lands could not be solved, or whose Milne error is above
     time_error_tolerance_m, is not converged.
     """
@@ -383,4 +384,6 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
     figures_out[SUMMARY + 6] = couette
     figures_out[VISCOSITY] = loads.mu_pa_s[last]
     figures_out[OIL_TEMPERATURE] = loads.oil_temperature_c[last]
+    figures_out[OPENINGS] = state.elastic_m[0].max()
+    figures_out[OPENINGS + 1] = state.elastic_m[n_s - 1].max()
     return iterations, converged, e_finite

@@ -5,7 +5,7 @@ from collections import namedtuple
 import numpy as np
 import pytest
 
-from skirt_ros.core import land_kernel, newton_kernel
+from skirt_ros.core import guards, land_kernel, newton_kernel
 from skirt_ros.core.config import SimConfig
 from skirt_ros.core.elastic import build_fe_compliance, DenseCompliance
 from skirt_ros.core.pressure_model import CylinderPressureModel
@@ -112,3 +112,20 @@ def test_load_jacobian_over_the_loaded_nodes_equals_the_sum_over_every_node(fe_c
     assert solved.any() and np.any(dpc_dh != 0.0)   # cavitated nodes skipped, contact kept
     assert got.shape == (2 + modes.shape[0], films.shape[0])
     assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def test_gap_limits_of_the_kernels_openings_equal_those_of_the_deformation(fe_compliance):
+    """The guards' gap limits from the kernel's row maxima equal those of the published field."""
+    cfg = SimConfig.from_flat(FLAT)
+    sim = Simulation(cfg, compliance=fe_compliance)
+    pressure = CylinderPressureModel(cfg.engine, cfg.pressure_model)
+    min_film = guards.min_film_m(cfg.contact)
+    for phi in np.arange(300.0, 400.0, 5.0):   # through firing: the skirt deforms
+        r = sim.step(phi, float(pressure.pressure_pa(phi)), 1000.0)
+        field = r.elastic_deformation_m
+        assert sim._good.openings_m == (field[0].max(), field[-1].max())
+        assert guards.gap_limits_m(cfg.piston.radial_clearance_m, sim.profile_m,
+                                   sim._good.openings_m, min_film) == \
+            guards.eccentricity_limits_m(cfg.piston.radial_clearance_m, sim.profile_m, field,
+                                         min_film)
+    assert np.abs(field).max() > 1e-6
