@@ -363,9 +363,9 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
     enter the right-hand side), numbered c fastest: a band of width n_free_c. The
     land's film h, viscosity mu [Pa s] and history r_hist are in work (h, mu, r_hist),
-    its films in gt (n_s, n_c, n_x; films_by_land); the fields come back in work
-    (p, theta), the solution per unit
-    film in z_out[:, :, 1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
+    its films in gt (n_s, n_c, n_x; films_by_land). The fields come back in work
+    (p, theta), the solution in z_out[:, :, 0] and the solution per unit film in
+    z_out[:, :, 1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
     factors (flow_factors.py).
     """
     h, mu, r_hist, p, theta = work.h, work.mu, work.r_hist, work.p, work.theta
