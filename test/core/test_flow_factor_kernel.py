@@ -145,7 +145,9 @@ def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors()
     A coarse cycle with flow factors and shear flow runs, superposition on or off.
 
     Newton steps from superposed fields (which carry the shear flow's change with
-    the film) move the cycle's figures by < 0.1 % (0.5 % the peak) as without factors.
+    the film) move the cycle's figures by < 0.1 % (0.5 % the peak) as without factors,
+    at the default Newton tolerance. Both MOFTs are then about 1 % under the one that
+    tighter tolerances converge to (docs/RHEOLOGY.md, benchmarks/mixed_moft_tolerances.py).
     """
     flat = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
             'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
