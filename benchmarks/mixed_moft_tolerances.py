@@ -2,7 +2,7 @@
 The minimum film of a mixed-lubrication design against the solver's tolerances (JSON).
 
 The case of test_flow_factor_kernel's superposition test: 16 x 12 nodes, Greenwood-Tripp
-contact, Patir-Cheng flow factors (gamma 1/9, rough skirt), 2 cycles. For exact land
+contact, Patir-Cheng flow factors (gamma 1/9, rough skirt), the rigid skirt, 2 cycles. For exact land
 solves and for superposition steps, each solver.eccentricity_tolerance given, it prints
 the last cycle's min MOFT, FMEP, peak film pressure and land solves (docs/RHEOLOGY.md,
 "The minimum film of this mixed case").

@@ -167,6 +167,43 @@ def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors()
                                                             rel=rel), name
 
 
+def _mixed_cycle_moft_m(**solver):
+    """Min MOFT of the superposition test's case (rigid skirt), second cycle, solver keys."""
+    flat = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
+            'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
+            'reynolds.surface_pattern_gamma': 1.0 / 9.0,
+            'reynolds.skirt_roughness_variance_ratio': 1.0,
+            **{f'solver.{k}': v for k, v in solver.items()}}
+    cfg = SimConfig.from_flat(flat)
+    run = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=2,
+                     simulation=Simulation(cfg))
+    assert run.failure_reason == ''
+    return run.cycles[-1].min_moft_m
+
+
+def test_exact_land_solves_converge_the_mixed_cases_film_as_the_tolerance_tightens():
+    """
+    Exact land solves: the min MOFT settles to 0.1 % from a Newton tolerance of 2e-5 down.
+
+    At the default 1e-4 it is about 1 % under that (docs/RHEOLOGY.md, "The minimum film
+    of this mixed case").
+    """
+    coarse, fine = (_mixed_cycle_moft_m(superposition_steps=False, eccentricity_tolerance=t)
+                    for t in (2e-5, 1e-5))
+    default = _mixed_cycle_moft_m(superposition_steps=False)
+    assert fine == pytest.approx(coarse, rel=1e-3)
+    assert 0.005 < (fine - default) / fine < 0.02
+
+
+@pytest.mark.xfail(strict=True, reason='superposition steps leave a ~1 % MOFT bias in this '
+                   'mixed case (docs/RHEOLOGY.md); this fails once they do not')
+def test_superposition_steps_reach_the_converged_film_of_the_mixed_case():
+    """At a tight Newton tolerance, superposition steps give the exact solves' MOFT to 0.1 %."""
+    exact = _mixed_cycle_moft_m(superposition_steps=False, eccentricity_tolerance=1e-5)
+    superposed = _mixed_cycle_moft_m(eccentricity_tolerance=1e-5)
+    assert superposed == pytest.approx(exact, rel=1e-3)
+
+
 def test_films_right_hand_sides_carry_the_shear_flows_change_with_the_film():
     """
     Each film's right-hand side is the change of the cell's Couette + shear inflow with it.
