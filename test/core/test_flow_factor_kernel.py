@@ -140,6 +140,14 @@ def test_smooth_limit_of_a_tiny_roughness():
     np.testing.assert_allclose(p_ff, p_ref, rtol=0, atol=1e-4 * p_ref.max())
 
 
+# A coarse mixed-lubrication design: Greenwood-Tripp contact, Patir-Cheng flow factors with
+# shear flow (a rough skirt, gamma 1/9); benchmarks/mixed_moft_tolerances.py runs it too.
+MIXED_CASE = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
+              'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
+              'reynolds.surface_pattern_gamma': 1.0 / 9.0,
+              'reynolds.skirt_roughness_variance_ratio': 1.0}
+
+
 def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors():
     """
     A coarse cycle with flow factors and shear flow runs, superposition on or off.
@@ -149,10 +157,7 @@ def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors()
     at the default Newton tolerance. Both MOFTs are then about 1 % under the one that
     tighter tolerances converge to (docs/RHEOLOGY.md, benchmarks/mixed_moft_tolerances.py).
     """
-    flat = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
-            'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
-            'reynolds.surface_pattern_gamma': 1.0 / 9.0,
-            'reynolds.skirt_roughness_variance_ratio': 1.0}
+    flat = MIXED_CASE
     cycles = {}
     for superposition in (True, False):
         cfg = SimConfig.from_flat({**flat, 'solver.superposition_steps': superposition})
@@ -169,11 +174,7 @@ def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors()
 
 def _mixed_cycle_moft_m(**solver):
     """Min MOFT of the superposition test's case (rigid skirt), second cycle, solver keys."""
-    flat = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
-            'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
-            'reynolds.surface_pattern_gamma': 1.0 / 9.0,
-            'reynolds.skirt_roughness_variance_ratio': 1.0,
-            **{f'solver.{k}': v for k, v in solver.items()}}
+    flat = {**MIXED_CASE, **{f'solver.{k}': v for k, v in solver.items()}}
     cfg = SimConfig.from_flat(flat)
     run = run_cycles(cfg, CylinderPressureModel(cfg.engine, cfg.pressure_model), cycles=2,
                      simulation=Simulation(cfg))
