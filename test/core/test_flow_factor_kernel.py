@@ -141,7 +141,7 @@ def test_smooth_limit_of_a_tiny_roughness():
 
 
 # A coarse mixed-lubrication design: Greenwood-Tripp contact, Patir-Cheng flow factors with
-# shear flow (a rough skirt, gamma 1/9); benchmarks/mixed_moft_tolerances.py runs it too.
+# shear flow (a rough skirt, gamma 1/9); benchmarks/solver_tolerances.py --mixed runs it too.
 MIXED_CASE = {'grid.n_axial': 16, 'grid.n_circumferential': 6,
               'contact.model': 'greenwood_tripp', 'reynolds.flow_factors': 'patir_cheng',
               'reynolds.surface_pattern_gamma': 1.0 / 9.0,
@@ -155,7 +155,7 @@ def test_stepper_superposition_steps_agree_with_exact_solves_with_flow_factors()
     Newton steps from superposed fields (which carry the shear flow's change with
     the film) move the cycle's figures by < 0.1 % (0.5 % the peak) as without factors,
     at the default Newton tolerance. Both MOFTs are then about 1 % under the one that
-    tighter tolerances converge to (docs/RHEOLOGY.md, benchmarks/mixed_moft_tolerances.py).
+    tighter tolerances converge to (docs/RHEOLOGY.md, benchmarks/solver_tolerances.py --mixed).
     """
     flat = MIXED_CASE
     cycles = {}

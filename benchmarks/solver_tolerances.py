@@ -1,0 +1,69 @@
+"""
+A case's cycle figures against the solver's tolerances: exact land solves and superposition steps (JSON).
+
+For each solver.eccentricity_tolerance given, the case runs --cycles cycles with exact
+land solves (solver.superposition_steps=false) and with superposition steps, and the
+last cycle's min MOFT, FMEP, peak film pressure, mean power and land solves are printed.
+The case is the packaged configuration with the overrides given; --mixed is the flow-factor
+superposition test's mixed design instead (16 x 12 nodes, Greenwood-Tripp contact,
+Patir-Cheng flow factors with gamma 1/9 and a rough skirt, the rigid skirt, 2 cycles;
+docs/RHEOLOGY.md, "The minimum film of this mixed case").
+Usage: python benchmarks/solver_tolerances.py [--mixed] [--tolerances 1e-4,2e-5,1e-5]
+       [--cycles 3] [key=value ...]
+"""
+
+import argparse
+import json
+import time
+
+from skirt_ros.core.newton_kernel import LAND_SOLVES
+from skirt_ros.core.pressure_model import CylinderPressureModel
+from skirt_ros.core.runner import run_cycles
+from skirt_ros.core.simulation import Simulation
+from skirt_ros.io.config_file import load_sim_config
+
+MIXED = ['grid.n_axial=16', 'grid.n_circumferential=6', 'contact.model=greenwood_tripp',
+         'reynolds.flow_factors=patir_cheng', f'reynolds.surface_pattern_gamma={1.0 / 9.0!r}',
+         'reynolds.skirt_roughness_variance_ratio=1.0', 'elastic.enabled=false']
+
+
+def _row(overrides, superposition, tolerance, cycles):
+    """Run the case; return the last cycle's figures and the land solves."""
+    config = load_sim_config(None, overrides + [
+        f'solver.superposition_steps={str(superposition).lower()}',
+        f'solver.eccentricity_tolerance={tolerance!r}'])
+    sim = Simulation.from_config(config)
+    run = run_cycles(config, CylinderPressureModel(config.engine, config.pressure_model),
+                     cycles=cycles, simulation=sim)
+    last = run.cycles[-1]
+    return {'superposition_steps': superposition, 'eccentricity_tolerance': tolerance,
+            'min_moft_m': last.min_moft_m, 'fmep_pa': last.fmep_pa,
+            'max_hydrodynamic_pressure_pa': last.max_hydrodynamic_pressure_pa,
+            'mean_power_loss_w': last.mean_power_loss_w,
+            'land_solves': int(sim.solver_counts[LAND_SOLVES]),
+            'failure_reason': run.failure_reason}
+
+
+def main(argv=None):
+    """Run both solvers at each tolerance; print JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--mixed', action='store_true', help='the mixed design, 2 cycles')
+    parser.add_argument('--tolerances', default='1e-4,2e-5,1e-5')
+    parser.add_argument('--cycles', type=int, default=None, help='default 3 (--mixed: 2)')
+    parser.add_argument('overrides', nargs='*', metavar='KEY=VALUE')
+    args = parser.parse_args(argv)
+    overrides = (MIXED if args.mixed else []) + args.overrides
+    cycles = args.cycles or (2 if args.mixed else 3)
+    tolerances = [float(t) for t in args.tolerances.split(',')]
+    rows = [_row(overrides, sup, t, cycles) for sup in (False, True) for t in tolerances]
+    print(json.dumps({
+        'command': 'python benchmarks/solver_tolerances.py ' + ' '.join(
+            (['--mixed'] if args.mixed else []) + ['--tolerances', args.tolerances,
+                                                    '--cycles', str(cycles)] + args.overrides),
+        'utc': time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime()), 'overrides': overrides,
+        'rows': rows}, indent=1))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
