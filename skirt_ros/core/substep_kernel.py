@@ -26,7 +26,7 @@ from skirt_ros.core.newton_kernel import Settings, Skirt
 from skirt_ros.core.newton_kernel import solve_substep, SUBSTEPS, viscosity_pa_s
 from skirt_ros.core.rheology import CST_TO_M2_S, FilmRheology, liner_temperature_at_c
 from skirt_ros.core.rheology import vogel_cst
-from skirt_ros.core.step_kernels import all_finite, field_summary, shear_sums
+from skirt_ros.core.step_kernels import all_finite, field_summary, film_m, shear_sums
 from skirt_ros.core.stepper_state import copy_buffers, forget_history, state_views_kernel
 
 # Loads and oil of each sub-step (arrays, one entry per sub-step).
@@ -359,14 +359,8 @@ def _substeps(state, saved, redo, restart, phi_rad, p_cyl_pa, omega_rad_s, engin
         state.n_fields[0] = min(state.n_fields[0] + 1, 2)
         e_finite = e_finite and all_finite(e_new)
         converged = _accurate(state, dt_s, e_new, time_error_tolerance_m) and converged
-    # The deformation, amplitudes times mode shapes (Simulation.elastic_m), once a step;
-    # the modes outermost, so each pass is over contiguous nodes.
-    state.elastic_m[:, :] = 0.0
-    for m in range(n_modes):
-        a_m = state.amplitudes_m[m]
-        for i in range(n_s):
-            for j in range(h_rigid_m.shape[1]):
-                state.elastic_m[i, j] += a_m * modes[m, i, j]
+    # The deformation, amplitudes times mode shapes (Simulation.elastic_m), once a step.
+    state.elastic_m[:, :] = film_m(np.zeros(h_rigid_m.shape), state.amplitudes_m, modes)
     fields_out[FILM] = sub.h
     fields_out[PRESSURE] = sub.p
     fields_out[FILL] = sub.theta
