@@ -3,7 +3,8 @@ A case's cycle figures against the solver's tolerances: exact land solves and su
 
 For each solver.eccentricity_tolerance given, the case runs --cycles cycles with exact
 land solves (solver.superposition_steps=false) and with superposition steps, and the
-last cycle's min MOFT, FMEP, peak film pressure, mean power and land solves are printed.
+last cycle's figures (check_cycle_figures.run_case: FMEP, min MOFT, peak pressures, ...)
+and the run's land solves are printed.
 The case is the packaged configuration with the overrides given; --mixed is the flow-factor
 superposition test's mixed design instead (16 x 12 nodes, Greenwood-Tripp contact,
 Patir-Cheng flow factors with gamma 1/9 and a rough skirt, the rigid skirt, 2 cycles;
@@ -16,11 +17,8 @@ import argparse
 import json
 import time
 
+from check_cycle_figures import run_case
 from skirt_ros.core.newton_kernel import LAND_SOLVES
-from skirt_ros.core.pressure_model import CylinderPressureModel
-from skirt_ros.core.runner import run_cycles
-from skirt_ros.core.simulation import Simulation
-from skirt_ros.io.config_file import load_sim_config
 
 MIXED = ['grid.n_axial=16', 'grid.n_circumferential=6', 'contact.model=greenwood_tripp',
          'reynolds.flow_factors=patir_cheng', f'reynolds.surface_pattern_gamma={1.0 / 9.0!r}',
@@ -28,20 +26,12 @@ MIXED = ['grid.n_axial=16', 'grid.n_circumferential=6', 'contact.model=greenwood
 
 
 def _row(overrides, superposition, tolerance, cycles):
-    """Run the case; return the last cycle's figures and the land solves."""
-    config = load_sim_config(None, overrides + [
-        f'solver.superposition_steps={str(superposition).lower()}',
-        f'solver.eccentricity_tolerance={tolerance!r}'])
-    sim = Simulation.from_config(config)
-    run = run_cycles(config, CylinderPressureModel(config.engine, config.pressure_model),
-                     cycles=cycles, simulation=sim)
-    last = run.cycles[-1]
+    """Run the case (check_cycle_figures.run_case); return its last cycle's figures and work."""
+    case = run_case(overrides + [f'solver.superposition_steps={str(superposition).lower()}',
+                                 f'solver.eccentricity_tolerance={tolerance!r}'], cycles)
     return {'superposition_steps': superposition, 'eccentricity_tolerance': tolerance,
-            'min_moft_m': last.min_moft_m, 'fmep_pa': last.fmep_pa,
-            'max_hydrodynamic_pressure_pa': last.max_hydrodynamic_pressure_pa,
-            'mean_power_loss_w': last.mean_power_loss_w,
-            'land_solves': int(sim.solver_counts[LAND_SOLVES]),
-            'failure_reason': run.failure_reason}
+            **case['cycles'][-1], 'land_solves': case['solver_counts'][LAND_SOLVES],
+            'failure_reason': case['failure_reason']}
 
 
 def main(argv=None):
