@@ -20,7 +20,8 @@ from collections import namedtuple
 from numba import njit, uint64
 import numpy as np
 
-from skirt_ros.core.flow_factors import apply_flow_factors, couette_slope, FLOW_KIND, NONE
+from skirt_ros.core.flow_factors import across_factor, along_factor, apply_flow_factors
+from skirt_ros.core.flow_factors import couette_slope, FLOW_KIND, NONE
 from skirt_ros.core.flow_factors import NO_FLOW_FACTORS
 from skirt_ros.core.reynolds import H_FLOOR_M
 
@@ -39,8 +40,9 @@ MAX_SET_ITERATIONS = 200
 # step, or one try of it) and reused by every land solve in it: a step does ~3 exact
 # solves of 2 lands, each needing ~20 arrays.
 LandWork = namedtuple('LandWork', [
-    'h', 'mu', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store', 'seen',
-    'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg', 'p', 'theta', 'bb'])
+    'h', 'mu', 'dmu', 'r_hist', 'hh', 'w_s', 'w_c', 'free', 'g_s', 'couette', 'g_c', 'store',
+    'slope_s', 'slope_c', 'coef', 'seen', 'n_seen', 'ab', 'rhs', 'z0', 'active', 'solved', 'zg',
+    'p', 'theta', 'bb'])
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -49,10 +51,12 @@ def land_work(n_s, n_c, n_x):
     n = (n_s - 2) * n_c
     grid = (n_s, n_c)
     return LandWork(
-        np.empty(grid), np.empty(grid), np.empty(grid), np.empty(grid),
+        np.empty(grid), np.empty(grid), np.empty(grid), np.empty(grid), np.empty(grid),
         np.empty(n_s), np.empty(n_c), np.empty(grid, dtype=np.bool_),
         np.empty((n_s - 1, n_c)), np.empty((n_s - 1, n_c)), np.zeros((n_s, max(n_c - 1, 0))),
-        np.empty(grid), np.empty((4, n_s, n_c), dtype=np.bool_), np.zeros(1, dtype=np.int64),
+        np.empty(grid), np.empty((2, n_s - 1, n_c)), np.zeros((2, n_s, max(n_c - 1, 0))),
+        np.empty((5, n_s, n_c)),
+        np.empty((4, n_s, n_c), dtype=np.bool_), np.zeros(1, dtype=np.int64),
         np.empty(n * (2 * n_c + 1)), np.empty(n), np.empty(grid),
         np.empty(grid, dtype=np.bool_), np.empty(grid, dtype=np.bool_),
         np.empty(grid), np.empty(grid), np.empty(grid), np.empty(n * n_x))
@@ -358,15 +362,16 @@ def mark_free(free, dir_lo, dir_hi):
 def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, guess,
                 guess_z, guess_scale, guess_cav, dx, gt, z_out, solved_cav, work, flow):
     """
-    One land: active-set solve at film h, then the solution per unit of each film dh_dx[j].
+    One land: active-set solve at film h, then the solution's tangent per unit of each film.
 
     Only the free nodes are unknowns (imposed nodes hold p = 0, theta = 1, which
     enter the right-hand side), numbered c fastest: a band of width n_free_c. The
-    land's film h, viscosity mu [Pa s] and history r_hist are in work (h, mu, r_hist),
-    its films in gt (n_s, n_c, n_x; films_by_land). The fields come back in work
-    (p, theta), the solution in z_out[:, :, 0] and the solution per unit film in
-    z_out[:, :, 1:] (pressure_derivatives turns it into dp/dx_j). flow: the flow
-    factors (flow_factors.py).
+    land's film h, viscosity mu [Pa s], its slope dmu = d mu / d h and history r_hist
+    are in work (h, mu, dmu, r_hist), its films in gt (n_s, n_c, n_x; films_by_land).
+    The fields come back in work (p, theta), the solution in z_out[:, :, 0] and its
+    derivative per unit of each film in z_out[:, :, 1:] at the solved set (pressure_
+    derivatives turns it into dp/dx_j): the exact tangent, so superposition is a
+    first-order Taylor step. flow: the flow factors (flow_factors.py).
     """
     h, mu, r_hist, p, theta = work.h, work.mu, work.r_hist, work.p, work.theta
     n_s, n_c = h.shape
@@ -408,6 +413,7 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
     flux_scale = sum_cf / ((n_s - 1) * n_c) + sum_store / (n_s * n_c)
     p_scale = flux_scale / (sum_g / ((n_s - 1) * n_c)) if flux_scale > 0 else 1.0
     apply_flow_factors(hh, w_c, u, flow, g_s, g_c, couette)  # after the scale: none = as before
+    _conductance_slopes(h, hh, mu, work.dmu, flow, work.slope_s, work.slope_c)
     # Set guess: the guess's fields moved by dx, if the guess was solved on this set.
     seen = work.seen   # the first n_seen[0] are used
     n_seen = work.n_seen
@@ -466,28 +472,31 @@ def _solve_land(u, storage_per_s, bdf_coefficient, ds, dc, dir_lo, dir_hi, cav, 
         for j in range(n_c):
             z_out[i, j, 0] = z0[i, j]
     solved_cav[:, :] = solved
-    # Solution per unit of each film g_j at this set (SetSystem.film_rhs, superposition),
-    # all films in one block solve. Free cell (i, j) gets the Couette flux of films g_j
-    # through faces i - 1 and i, then the storage term: the arithmetic of the Python path.
+    # Derivative of the solution per unit of each film g_j at this set (superposition),
+    # all films in one block solve: the matrix is that of the set, the right-hand sides
+    # the change of the fluxes and storage with the film at the solution z0.
     bb = work.bb[:n * n_x]      # (n, n_x) flat, film index fastest
-    _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0,
-                    j1, hh, flow)
+    _outflow_slopes(p, g_s, g_c, work.slope_s, work.slope_c, j0, j1, work.coef)
+    _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, j0, j1, hh, flow, theta,
+                    work.coef)
     _solve_block(ab, nf_c, bb.reshape((n, n_x)), rhs)
     _spread_block(bb, z_out, j0, j1)
     return OK, p_scale, n_factor
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved, active, j0, j1,
-                    hh, flow):
+def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, j0, j1, hh, flow,
+                    fill, coef):
     """
-    Right-hand sides of all films g_j at a set (SetSystem.film_rhs) into bb (n, n_x) flat.
+    Right-hand sides of the solution's derivative per unit of each film g_j into bb (n, n_x).
 
-    Free cell (i, j) gets the Couette flux of g_j through faces i - 1 and i, then
-    the storage term, in the Python path's order of operations. gt (n_s, n_c, n_x)
-    holds the films with the film index fastest; offsets are unsigned so the
-    loops over the films vectorize. With flow factors a face's Couette flux per unit
-    film is times its couette_slope (the shear flow's change with the film, hh).
+    The change of free cell (i, j)'s balance at the set's solution (gauge pressure p,
+    fill fraction fill): of the Couette flux through faces i - 1 and i (times the upwind
+    node's fill), of its storage (times its fill), and of the Poiseuille outflow through
+    its four faces (coef, _outflow_slopes). gt
+    (n_s, n_c, n_x) holds the films with the film index fastest; offsets are unsigned
+    so the loops over the films vectorize. With flow factors a face's Couette flux per
+    unit film is times its couette_slope (the shear flow's change with the film, hh).
     """
     n_s, n_c, n_x = gt.shape
     nf_c = j1 - j0
@@ -500,23 +509,123 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, solved,
             dst = uint64((i - 1) * nf_c + j - j0) * ux
             mid = uint64(i * n_c + j) * ux
             lo, hi = mid - row, mid + row
+            # The Poiseuille outflow's change per unit film of the cell and of its neighbours
+            # below, above, left, right along c (a missing one: 0, read at mid).
+            d_m, d_lo, d_hi = coef[0, i, j], coef[1, i, j], coef[2, i, j]
+            d_left, d_right = coef[3, i, j], coef[4, i, j]
+            left = mid - ux if j > 0 else mid
+            right = mid + ux if j < n_c - 1 else mid
             cf = 0.5 * u * w_c[j] * 0.5
-            full_lo = 0.0 if solved[up_lo, j] else 1.0
-            full_hi = 0.0 if solved[up_hi, j] else 1.0
+            full_lo = fill[up_lo, j]
+            full_hi = fill[up_hi, j]
             if flow[FLOW_KIND] != NONE:
                 full_lo *= couette_slope(hh[i - 1, j], hh[i, j], flow)
                 full_hi *= couette_slope(hh[i, j], hh[i + 1, j], flow)
-            stored = storage_per_s != 0.0 and active[i, j]
-            st = storage_per_s * bdf_coefficient * w_s[i] * w_c[j]
-            for k in range(n_x):    # one loop per cell: its set-up costs as much as 2 films
-                uk = uint64(k)
-                b_k = 0.0
-                if u != 0.0:
-                    b_k = 0.0 + cf * (gf[lo + uk] + gf[mid + uk]) * full_lo
-                    b_k -= cf * (gf[mid + uk] + gf[hi + uk]) * full_hi
-                if stored:
-                    b_k -= st * gf[mid + uk]
-                bb[dst + uk] = b_k
+            stored = storage_per_s != 0.0
+            st = storage_per_s * bdf_coefficient * w_s[i] * w_c[j] * fill[i, j]
+            # Each term is linear in the films of the cell and its four neighbours: one
+            # coefficient per node, then a loop over the films without branches.
+            c_lo, c_m, c_hi = -d_lo, -d_m, -d_hi
+            if u != 0.0:
+                c_lo += cf * full_lo
+                c_m += cf * (full_lo - full_hi)
+                c_hi -= cf * full_hi
+            if stored:
+                c_m -= st
+            if d_left == 0.0 and d_right == 0.0:
+                for k in range(n_x):
+                    uk = uint64(k)
+                    bb[dst + uk] = c_lo * gf[lo + uk] + c_m * gf[mid + uk] + c_hi * gf[hi + uk]
+            else:
+                for k in range(n_x):
+                    uk = uint64(k)
+                    bb[dst + uk] = (c_lo * gf[lo + uk] + c_m * gf[mid + uk] + c_hi * gf[hi + uk]
+                                    - d_left * gf[left + uk] - d_right * gf[right + uk])
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _outflow_slopes(p, g_s, g_c, slope_s, slope_c, j0, j1, coef):
+    """
+    Each free cell's Poiseuille outflow per unit film of itself and its neighbours, into coef.
+
+    The outflow through a face is g (p_m - p_n); its change with the film of either node
+    is that times the face's slope (_conductance_slopes). coef (5, n_s, n_c): the cell,
+    the neighbours below and above along s, left and right along c (0 where none).
+    """
+    n_s, n_c = p.shape
+    for i in range(1, n_s - 1):
+        for j in range(j0, j1):
+            p_m = p[i, j]
+            out = g_s[i - 1, j] * (p_m - p[i - 1, j])
+            d_lo, d_m = out * slope_s[0, i - 1, j], out * slope_s[1, i - 1, j]
+            out = g_s[i, j] * (p_m - p[i + 1, j])
+            d_m += out * slope_s[0, i, j]
+            d_hi = out * slope_s[1, i, j]
+            d_left, d_right = 0.0, 0.0
+            if j > 0:
+                out = g_c[i, j - 1] * (p_m - p[i, j - 1])
+                d_left = out * slope_c[0, i, j - 1]
+                d_m += out * slope_c[1, i, j - 1]
+            if j < n_c - 1:
+                out = g_c[i, j] * (p_m - p[i, j + 1])
+                d_m += out * slope_c[0, i, j]
+                d_right = out * slope_c[1, i, j]
+            coef[0, i, j], coef[1, i, j], coef[2, i, j] = d_m, d_lo, d_hi
+            coef[3, i, j], coef[4, i, j] = d_left, d_right
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _log_slope(h, flow, along):
+    """Return d ln phi / d h of a face's pressure flow factor at film h (central difference)."""
+    dh = 1e-6 * h
+    if along:
+        return (along_factor(h + dh, flow) - along_factor(h - dh, flow)) / (
+            2.0 * dh * along_factor(h, flow))
+    return (across_factor(h + dh, flow) - across_factor(h - dh, flow)) / (
+        2.0 * dh * across_factor(h, flow))
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _conductance_slopes(h, hh, mu, dmu, flow, slope_s, slope_c):
+    """
+    Each face's d ln g / d h of its two nodes into slope_s (s faces), slope_c (c faces).
+
+    [0] for the lower node (i, or j), [1] for the higher. g is h^3 / (12 mu) of the
+    face (its mean film cubed along s, the mean of its nodes' cubes along c), with the
+    face's mean viscosity (dmu: d mu / d h of each node) and the flow factor of its mean
+    film. Below the film floor a node's conductance does not follow its film.
+    """
+    n_s, n_c = hh.shape
+    factors = flow[FLOW_KIND] != NONE
+    thinning = False
+    for i in range(n_s):
+        for j in range(n_c):
+            thinning = thinning or dmu[i, j] != 0.0
+    for i in range(n_s - 1):
+        for j in range(n_c):
+            hf = 0.5 * (hh[i, j] + hh[i + 1, j])
+            a = b = 1.5 / hf + (0.5 * _log_slope(hf, flow, True) if factors else 0.0)
+            if thinning:
+                half_per_mu = 1.0 / (mu[i, j] + mu[i + 1, j])   # 0.5 / the face's viscosity
+                a -= dmu[i, j] * half_per_mu
+                b -= dmu[i + 1, j] * half_per_mu
+            slope_s[0, i, j] = a if h[i, j] > H_FLOOR_M else 0.0
+            slope_s[1, i, j] = b if h[i + 1, j] > H_FLOOR_M else 0.0
+    for i in range(n_s):
+        for j in range(n_c - 1):
+            h_a, h_b = hh[i, j], hh[i, j + 1]
+            per_cubes = 3.0 / (h_a * h_a * h_a + h_b * h_b * h_b)
+            a, b = h_a * h_a * per_cubes, h_b * h_b * per_cubes
+            if factors:
+                common = 0.5 * _log_slope(0.5 * (h_a + h_b), flow, False)
+                a += common
+                b += common
+            if thinning:
+                half_per_mu = 1.0 / (mu[i, j] + mu[i, j + 1])
+                a -= dmu[i, j] * half_per_mu
+                b -= dmu[i, j + 1] * half_per_mu
+            slope_c[0, i, j] = a if h[i, j] > H_FLOOR_M else 0.0
+            slope_c[1, i, j] = b if h[i, j + 1] > H_FLOOR_M else 0.0
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
@@ -627,12 +736,12 @@ def films_by_land(dh_dx, lo, hi, out):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _solve_lands(h, films, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c,
-                 cav, use_guess, guess_z, guess_scale, guess_cav, dx, work, flow):
+def _solve_lands(h, films, r_hist, mu, dmu, u, storage_per_s, bdf_coefficient, ds, dc,
+                 dirichlet_c, cav, use_guess, guess_z, guess_scale, guess_cav, dx, work, flow):
     """
-    Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h and mu.
+    Every land in one call: land k holds columns k n_c ... (k + 1) n_c - 1 of h, mu and dmu.
 
-    films: the films per unit of each unknown by land (films_by_land).
+    films: the films per unit of each unknown by land (films_by_land); dmu: d mu / d h.
     """
     n_lands, n_s, n_c = cav.shape
     n_x = films.shape[3]
@@ -646,6 +755,7 @@ def _solve_lands(h, films, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
         lo, hi = k * n_c, (k + 1) * n_c
         work.h[:, :] = h[:, lo:hi]
         work.mu[:, :] = mu[:, lo:hi]
+        work.dmu[:, :] = dmu[:, lo:hi]
         work.r_hist[:, :] = r_hist[:, lo:hi]
         status, scales[k], n_k = _solve_land(
             u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c[k, 0], dirichlet_c[k, 1],
@@ -660,11 +770,12 @@ def _solve_lands(h, films, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc
 
 
 def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc, dirichlet_c, cav,
-                guess, dx, flow=None):
+                guess, dx, flow=None, dmu=0.0):
     """
     Solve every land of the skirt at film h (n_s, n_lands * n_c); see _solve_land.
 
-    mu: the viscosity [Pa s], per node (h's shape) or one value for all.
+    mu: the viscosity [Pa s], per node (h's shape) or one value for all; dmu its
+    change with the film d mu / d h [Pa s / m] (0: a Newtonian oil).
     cav (n_lands, n_s, n_c) is the cavitated set, updated in place. guess is
     None or (z, p_scale, solved sets) of a solve near h, moved by dx. flow: the
     flow_factors.kernel_flow_factors array (None: no flow factors).
@@ -677,11 +788,13 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
         guess = (np.zeros((n_lands, n_s, n_c, n_x + 1)), np.ones(n_lands), cav.copy())
         dx = np.zeros(n_x)
     mu_pa_s = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), h.shape))
+    dmu_pa_s_m = np.ascontiguousarray(np.broadcast_to(np.asarray(dmu, dtype=float), h.shape))
     films = np.empty((n_lands, n_s, n_c, dh_dx.shape[0]))
     films_by_land(dh_dx, 0, dh_dx.shape[0], films)
     status, p, theta, z, scales, solved, _ = _solve_lands(
-        h, films, r_hist, mu_pa_s, float(u), float(storage_per_s), float(bdf_coefficient),
-        float(ds), float(dc), dirichlet_c, cav, use, guess[0], guess[1], guess[2],
+        h, films, r_hist, mu_pa_s, dmu_pa_s_m, float(u), float(storage_per_s),
+        float(bdf_coefficient), float(ds), float(dc), dirichlet_c, cav, use, guess[0], guess[1],
+        guess[2],
         np.asarray(dx, dtype=float), land_work(n_s, n_c, dh_dx.shape[0]),
         NO_FLOW_FACTORS if flow is None else np.asarray(flow, dtype=float))
     if status != OK:

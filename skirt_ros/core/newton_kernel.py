@@ -17,7 +17,7 @@ import numpy as np
 
 from skirt_ros.core.contact import contact_pressure
 from skirt_ros.core.land_kernel import _solve_lands, OK, pressure_derivatives
-from skirt_ros.core.rheology import film_viscosity
+from skirt_ros.core.rheology import film_viscosity, film_viscosity_slope
 from skirt_ros.core.step_kernels import all_finite, all_positive, film_change_ratio, film_m
 from skirt_ros.core.step_kernels import load_derivatives, pressure_loads, shear_sums
 
@@ -127,6 +127,16 @@ def viscosity_pa_s(h, case):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
+def viscosity_and_slope(h, case):
+    """Return the viscosity at each node of film h [Pa s] and its slope d mu / d h [Pa s / m]."""
+    mu = np.empty(h.shape)
+    slope = np.empty(h.shape)
+    film_viscosity_slope(case.mu_pa_s, case.u_liner_m_s, h, case.lagged_pressure_pa,
+                         case.rheology, mu, slope)
+    return mu, slope
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
 def _contact(h, skirt):
     return contact_pressure(h, skirt.contact_kind, skirt.contact_params, skirt.contact_ln_x,
                             skirt.contact_ln_delta)
@@ -178,10 +188,10 @@ def _exact(x, guess, use_guess, fric_lagged, case, skirt, sets, counters, work):
     """Solve the lands at x (set guess from a nearby state): fields, residual, Jacobian."""
     dh_dx = case.dh_dx
     h = film_m(case.h_base_m, x, dh_dx)
-    mu = viscosity_pa_s(h, case)
+    mu, dmu = viscosity_and_slope(h, case)
     dx = x - guess.x if use_guess else np.zeros(x.shape[0])
     status, p, theta, z, scales, solved, n_factor = _solve_lands(
-        h, case.films_by_land, case.r_hist_m, mu, case.u_liner_m_s, case.storage_per_s,
+        h, case.films_by_land, case.r_hist_m, mu, dmu, case.u_liner_m_s, case.storage_per_s,
         case.bdf_coefficient,
         skirt.axial_spacing_m, skirt.circumferential_spacing_m, skirt.dirichlet_c, sets,
         use_guess, guess.z, guess.scales, guess.solved, dx, work, skirt.flow_factors)
@@ -342,8 +352,7 @@ def _predicted(state, x, case, skirt, settings):
                     p_abs = max(p_abs, abs(z_ij * scale))
                     ok = ok and np.isfinite(z_ij)
         p_tol = tol * p_abs
-        # Pass 2: switches below the tolerance are projected onto p >= 0, fill <= 1; a
-        # cavitated node keeps its oil content while the gap changes.
+        # Pass 2: switches below the tolerance are projected onto p >= 0, fill <= 1.
         for i in range(n_s):
             for j in range(n_c):
                 jj = k * n_c + j
@@ -351,10 +360,8 @@ def _predicted(state, x, case, skirt, settings):
                     z_ij = z[i, j, 0]
                     for m in range(n_x):
                         z_ij += d_x[m] * z[i, j, m + 1]
-                    th = 1.0
-                    if h[i, jj] > 0.0:
-                        th = z_ij * state.h[i, jj] / h[i, jj]
-                    else:
+                    th = z_ij
+                    if not h[i, jj] > 0.0:
                         ok = False
                     if th > 1.0 + tol:
                         ok = False

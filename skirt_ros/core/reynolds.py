@@ -295,8 +295,9 @@ class SetSystem:
     The linear system of one active set: J_S z = b_S, factorised.
 
     Unknowns z: p / p_scale at active nodes, the fill fraction at cavitated
-    nodes. For a fixed set the equations are affine, and linear in the film of
-    the active nodes, which the skirt stepper uses for superposition.
+    nodes. For a fixed set the equations are linear in z. (The stepper's
+    superposition uses the solution's derivative with the film at a set: the
+    land kernel's tangent, checked against differences of these solutions.)
     """
 
     def __init__(self, problem, cavitated):
@@ -315,23 +316,6 @@ class SetSystem:
               - problem.storage_per_s * problem.grid.area * problem.r_hist)
         self.b = np.where(free, b, 0.0)
         self.factors = op.factor()
-
-    def film_rhs(self, g_m):
-        """Change of b per unit change of the film g at the active nodes (superposition)."""
-        pr = self.problem
-        grid = pr.grid
-        b = np.zeros(pr.h.shape)
-        if pr.u != 0.0:
-            full = np.where(self.cavitated, 0.0, 1.0)
-            flux = 0.5 * pr.u * grid.w_c[None, :] * grid.s_face_mean(g_m) * pr._upwind(full)
-            if grid.periodic_s:
-                b -= flux - np.roll(flux, 1, axis=0)
-            else:
-                b[:-1] -= flux
-                b[1:] += flux
-        if pr.storage_per_s:
-            b -= pr.storage_per_s * pr.a0 * grid.area * g_m * self.active
-        return np.where(pr.free, b, 0.0)
 
     def fields(self, z):
         """Gauge pressure [Pa] and fill fraction from the unknowns."""

@@ -228,8 +228,27 @@ def film_viscosity(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s):
     Couette shear rate |u_m_s| / h_m (h floored as the Reynolds conductances are).
     Both off: mu_pa_s everywhere (the Newtonian oil; no arithmetic per node).
     """
+    _film_viscosity(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s, mu_out_pa_s, False)
+
+
+@njit(cache=True, nogil=True)
+def film_viscosity_slope(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s, slope_out_pa_s_m):
+    """
+    film_viscosity, and its change with the film d mu / d h [Pa s / m] into slope_out_pa_s_m.
+
+    Cross's thinning is the only dependence on h (the pressure is the lagged one): the
+    land solves' tangent needs it, because the conductances are h^3 / (12 mu).
+    """
+    _film_viscosity(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s, slope_out_pa_s_m, True)
+
+
+@njit(cache=True, nogil=True)
+def _film_viscosity(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s, slope_out, with_slope):
+    """film_viscosity's loop; with_slope: also d mu / d h into slope_out (else not written)."""
     alpha = rheology.pressure_viscosity_coefficient_1_pa
     thinning = rheology.shear_thinning
+    if with_slope:
+        slope_out[:, :] = 0.0
     if not thinning and alpha == 0.0:
         mu_out_pa_s[:, :] = mu_pa_s
         return
@@ -250,8 +269,14 @@ def film_viscosity(mu_pa_s, u_m_s, h_m, p_pa, rheology, mu_out_pa_s):
                 mu = mu_pa_s * math.exp(ln_factor)
                 rate_c = rate_c0 * math.exp(-shift * ln_factor)     # gamma_c ~ (1 / mu)^s
             if thinning:
+                mu_0 = mu
                 mu = cross_viscosity_pa_s(mu, speed / max(h_m[i, j], H_FLOOR_M), rate_c, ratio,
                                           exponent)
+                if with_slope and h_m[i, j] > H_FLOOR_M and speed > 0.0:
+                    # x = (gamma / gamma_c)^m with gamma = |u| / h: d x / d h = -m x / h.
+                    x = (speed / h_m[i, j] / rate_c) ** exponent
+                    slope_out[i, j] = mu_0 * (1.0 - ratio) * exponent * x / (
+                        h_m[i, j] * (1.0 + x) * (1.0 + x))
             mu_out_pa_s[i, j] = mu
 
 

@@ -117,3 +117,29 @@ def test_bad_rheology_values_name_the_key(flat, key):
     with pytest.raises(ConfigError, match=key.replace('.', r'\.')) as err:
         SimConfig.from_flat(flat)
     assert '\n' not in str(err.value)
+
+
+def test_the_viscositys_slope_with_the_film_is_its_central_difference():
+    """film_viscosity_slope's d mu / d h equals central differences of film_viscosity."""
+    from skirt_ros.core.rheology import film_viscosity_slope
+    film = _film({**MULTIGRADE, 'oil.pressure_viscosity_coefficient_1_pa': 2e-8})
+    mu_0 = float(film.vogel.viscosity_pa_s(120.0))
+    h = np.array([[0.5e-6, 2e-6, 5e-6], [20e-6, 3e-6, 8e-6]])
+    p = np.array([[0.0, 2e7, 4e7], [1e6, 0.0, 3e7]])
+    mu, slope = np.empty(h.shape), np.empty(h.shape)
+    film_viscosity_slope(mu_0, -9.0, h, p, film.rheology, mu, slope)
+    plain = np.empty(h.shape)
+    film_viscosity(mu_0, -9.0, h, p, film.rheology, plain)
+    np.testing.assert_array_equal(mu, plain)
+    ends = []
+    for sign in (1.0, -1.0):
+        out = np.empty(h.shape)
+        film_viscosity(mu_0, -9.0, h * (1.0 + sign * 1e-6), p, film.rheology, out)
+        ends.append(out)
+    central = (ends[0] - ends[1]) / (2e-6 * h)
+    assert np.all(slope > 0.0)      # a thinner film shears faster: thinner oil
+    np.testing.assert_allclose(slope, central, rtol=1e-6)
+    # A Newtonian oil's viscosity does not follow the film.
+    newtonian = _film({})
+    film_viscosity_slope(mu_0, -9.0, h, p, newtonian.rheology, mu, slope)
+    assert np.all(slope == 0.0) and np.all(mu == mu_0)

@@ -1,11 +1,17 @@
-"""The compiled land solve equals the Python Reynolds path (Problem, ActiveSet, SetSystem)."""
+"""
+The compiled land solve equals the Python Reynolds path (Problem, ActiveSet, SetSystem).
+
+Its tangent (the solution's derivative per unit of each film, for superposition and
+the Newton's Jacobian) equals central differences of the Python path's solutions.
+"""
 
 import numpy as np
 import pytest
 
 from skirt_ros.core import land_kernel
 from skirt_ros.core.config import SimConfig
-from skirt_ros.core.reynolds import Problem, SetSystem, solve_problem
+from skirt_ros.core.reynolds import Problem, solve_problem
+from skirt_ros.core.rheology import film_viscosity, film_viscosity_slope
 from skirt_ros.core.simulation import Simulation
 
 
@@ -25,23 +31,42 @@ def _case(u_m_s, e_frac, n_axial=14, n_circ=9):
     return sim, h, g, r_hist, 2.6e-3, u_m_s, 1.0 / dt, a0
 
 
-def _python_lands(sim, h, g, r_hist, mu, u, s, a0):
-    """Solve the lands the Python way: reynolds.solve_problem, SetSystem.film_rhs."""
+def _python_fields(sim, h, mu, u, r_hist, s, a0, sets=None):
+    """Solve the lands' p, theta and sets the Python way (reynolds.solve_problem, from sets)."""
     p, theta = np.zeros(h.shape), np.ones(h.shape)
-    dp = np.zeros(g.shape)
-    sets = []
+    found = []
     mu = np.broadcast_to(mu, h.shape)
-    for rgrid, sl in zip(sim.lands, sim.grid.land_slices):
+    for k, (rgrid, sl) in enumerate(zip(sim.lands, sim.grid.land_slices)):
         prob = Problem(rgrid, h[:, sl], mu[:, sl], u, r_hist_m=r_hist[:, sl], storage_per_s=s,
                        a0=a0)
-        p_l, th_l, cav, _, converged = solve_problem(prob)
+        start = None if sets is None else sets[k].copy()
+        p[:, sl], theta[:, sl], cav, _, converged = solve_problem(prob, start)
         assert converged
-        system = SetSystem(prob, cav)
-        z = system.factors.solve(np.stack([system.film_rhs(gj[:, sl]) for gj in g]))
-        p[:, sl], theta[:, sl] = p_l, th_l
-        dp[:, :, sl] = z * (prob.p_scale * system.active)
-        sets.append(cav)
-    return p, theta, dp, np.array(sets)
+        found.append(cav)
+    return p, theta, np.array(found)
+
+
+def _python_lands(sim, h, g, r_hist, mu, u, s, a0, viscosity=None):
+    """
+    Solve the lands the Python way; the tangent dp / dx_j by central differences.
+
+    Each film g_j moves h by +- eps g_j with eps 1e-5 of the thinnest film over g_j's
+    largest value; the sets stay those of h (asserted). viscosity(h): a viscosity that
+    follows the film (shear thinning), else mu.
+    """
+    mu_of = viscosity if viscosity is not None else (lambda _: mu)
+    p, theta, sets = _python_fields(sim, h, mu_of(h), u, r_hist, s, a0)
+    dp = np.zeros(g.shape)
+    for j, gj in enumerate(g):
+        eps = 1e-5 * np.min(h) / np.max(np.abs(gj))
+        ends = []
+        for sign in (1.0, -1.0):
+            h_j = h + sign * eps * gj
+            p_j, _, sets_j = _python_fields(sim, h_j, mu_of(h_j), u, r_hist, s, a0, sets)
+            np.testing.assert_array_equal(sets_j, sets)
+            ends.append(p_j)
+        dp[j] = (ends[0] - ends[1]) / (2.0 * eps)
+    return p, theta, dp, sets
 
 
 def _kernel_lands(sim, h, g, r_hist, mu, u, s, a0, cav):
@@ -54,7 +79,7 @@ def _kernel_lands(sim, h, g, r_hist, mu, u, s, a0, cav):
 @pytest.mark.parametrize('u_m_s', [7.5, -4.0, 0.0])
 @pytest.mark.parametrize('e_frac', [(0.7, -0.5), (-0.9, 0.95)])
 def test_kernel_equals_python_path(u_m_s, e_frac):
-    """Pressure, fill, cavitated sets and d p / d x agree to rounding on both lands."""
+    """Pressure, fill and cavitated sets agree to rounding on both lands, d p / d x to 1e-7."""
     sim, h, g, r_hist, mu, u, s, a0 = _case(u_m_s, e_frac)
     p_ref, th_ref, dp_ref, sets_ref = _python_lands(sim, h, g, r_hist, mu, u, s, a0)
     cav = np.zeros(sets_ref.shape, dtype=bool)
@@ -67,7 +92,7 @@ def test_kernel_equals_python_path(u_m_s, e_frac):
     scale = np.max(np.abs(p_ref))
     np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * scale)
     np.testing.assert_allclose(theta, th_ref, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-9 * np.max(np.abs(dp_ref)))
+    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-7 * np.max(np.abs(dp_ref)))
 
 
 @pytest.mark.parametrize('u_m_s', [7.5, -4.0])
@@ -86,7 +111,39 @@ def test_kernel_equals_python_path_for_a_viscosity_per_node(u_m_s):
     np.testing.assert_array_equal(cav, sets_ref)
     np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * np.max(np.abs(p_ref)))
     np.testing.assert_allclose(theta, th_ref, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-9 * np.max(np.abs(dp_ref)))
+    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-7 * np.max(np.abs(dp_ref)))
+
+
+def test_tangent_follows_a_shear_thinning_viscosity():
+    """With mu(h) of a Cross multigrade, d p / d x (kernel, given d mu / d h) is still exact."""
+    sim, h, g, r_hist, _, u, s, a0 = _case(7.5, (-0.9, 0.95))
+    film = SimConfig.from_flat({
+        'oil.name': 'custom', 'oil.density_kg_m3': 850.0,
+        'oil.kinematic_viscosity_40c_cst': 62.0, 'oil.kinematic_viscosity_100c_cst': 10.5,
+        'oil.hths_viscosity_150c_mpa_s': 3.1}).oil.film
+    mu_0 = float(film.vogel.viscosity_pa_s(110.0))
+    no_pressure = np.zeros(h.shape)
+
+    def viscosity(h_m):
+        out = np.empty(h_m.shape)
+        film_viscosity(mu_0, u, h_m, no_pressure, film.rheology, out)
+        return out
+
+    mu, dmu = np.empty(h.shape), np.empty(h.shape)
+    film_viscosity_slope(mu_0, u, h, no_pressure, film.rheology, mu, dmu)
+    assert np.max(mu) / np.min(mu) > 1.05       # the viscosity does follow the film here
+    p_ref, _, dp_ref, sets_ref = _python_lands(sim, h, g, r_hist, None, u, s, a0, viscosity)
+    cav = np.zeros(sets_ref.shape, dtype=bool)
+    status, p, _, dp, _ = land_kernel.solve_lands(
+        h, g, r_hist, mu, u, s, a0, sim.grid.axial_spacing_m,
+        sim.grid.circumferential_spacing_m, sim.land_dirichlet_c, cav, None, None, dmu=dmu)
+    dp_frozen = _kernel_lands(sim, h, g, r_hist, mu, u, s, a0, cav.copy())[3]
+    assert status == land_kernel.OK
+    np.testing.assert_array_equal(cav, sets_ref)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * np.max(np.abs(p_ref)))
+    np.testing.assert_allclose(dp, dp_ref, rtol=0, atol=1e-7 * np.max(np.abs(dp_ref)))
+    # Without d mu / d h the tangent misses the thinning's part.
+    assert np.max(np.abs(dp_frozen - dp_ref)) > 1e-3 * np.max(np.abs(dp_ref))
 
 
 def test_set_guess_by_superposition_reaches_the_same_solution():
@@ -169,7 +226,7 @@ def test_kernel_equals_python_path_with_elastic_films():
     np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-10 * np.max(np.abs(p_ref)))
     for k in range(g.shape[0]):
         np.testing.assert_allclose(dp[k], dp_ref[k], rtol=0,
-                                   atol=1e-9 * np.max(np.abs(dp_ref[k])))
+                                   atol=1e-7 * np.max(np.abs(dp_ref[k])))
 
 
 @pytest.mark.parametrize('mu', [0.0, np.inf, np.nan])
