@@ -490,13 +490,13 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, j0, j1,
     """
     Right-hand sides of the solution's derivative per unit of each film g_j into bb (n, n_x).
 
-    The change of free cell (i, j)'s balance at the set's solution (gauge pressure p,
-    fill fraction fill): of the Couette flux through faces i - 1 and i (times the upwind
-    node's fill), of its storage (times its fill), and of the Poiseuille outflow through
-    its four faces (coef, _outflow_slopes). gt
-    (n_s, n_c, n_x) holds the films with the film index fastest; offsets are unsigned
-    so the loops over the films vectorize. With flow factors a face's Couette flux per
-    unit film is times its couette_slope (the shear flow's change with the film, hh).
+    The change of free cell (i, j)'s balance at the set's solution (fill fraction fill):
+    of the Couette flux through faces i - 1 and i (times the upwind node's fill), of its
+    storage (times its fill), and of the Poiseuille outflow through its four faces (coef,
+    from the solution's pressure: _outflow_slopes). gt (n_s, n_c, n_x) holds the films
+    with the film index fastest; offsets are unsigned so the loops over the films
+    vectorize. With flow factors a face's Couette flux per unit film is times its
+    couette_slope (the shear flow's change with the film, hh).
     """
     n_s, n_c, n_x = gt.shape
     nf_c = j1 - j0
