@@ -521,17 +521,12 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, j0, j1,
             if flow[FLOW_KIND] != NONE:
                 full_lo *= couette_slope(hh[i - 1, j], hh[i, j], flow)
                 full_hi *= couette_slope(hh[i, j], hh[i + 1, j], flow)
-            stored = storage_per_s != 0.0
             st = storage_per_s * bdf_coefficient * w_s[i] * w_c[j] * fill[i, j]
             # Each term is linear in the films of the cell and its four neighbours: one
             # coefficient per node, then a loop over the films without branches.
-            c_lo, c_m, c_hi = -d_lo, -d_m, -d_hi
-            if u != 0.0:
-                c_lo += cf * full_lo
-                c_m += cf * (full_lo - full_hi)
-                c_hi -= cf * full_hi
-            if stored:
-                c_m -= st
+            c_lo = cf * full_lo - d_lo
+            c_m = cf * (full_lo - full_hi) - d_m - st
+            c_hi = -cf * full_hi - d_hi
             if d_left == 0.0 and d_right == 0.0:
                 for k in range(n_x):
                     uk = uint64(k)
@@ -793,8 +788,7 @@ def solve_lands(h, dh_dx, r_hist, mu, u, storage_per_s, bdf_coefficient, ds, dc,
     films_by_land(dh_dx, 0, dh_dx.shape[0], films)
     status, p, theta, z, scales, solved, _ = _solve_lands(
         h, films, r_hist, mu_pa_s, dmu_pa_s_m, float(u), float(storage_per_s),
-        float(bdf_coefficient), float(ds), float(dc), dirichlet_c, cav, use, guess[0], guess[1],
-        guess[2],
+        float(bdf_coefficient), float(ds), float(dc), dirichlet_c, cav, use, *guess,
         np.asarray(dx, dtype=float), land_work(n_s, n_c, dh_dx.shape[0]),
         NO_FLOW_FACTORS if flow is None else np.asarray(flow, dtype=float))
     if status != OK:
