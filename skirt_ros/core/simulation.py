@@ -79,6 +79,9 @@ class Simulation:
         self.compliance = compliance if compliance is not None else RigidCompliance()
         self.basis_failure = ''     # why from_config stepped without the load basis
         self._land_area_m2 = g.land_area_m2
+        # What the StepResult's side force takes besides the step (_result).
+        self._external_load_args = (eng.piston_area_m2, eng.crankcase_pressure_pa, (
+            pis.mass_kg, pis.pin_mass_kg, eng.pin_offset_m, eng.cg_offset_m))
         # Film of the centred rigid skirt: clearance plus barrel profile.
         self._h_rigid_m = np.ascontiguousarray(
             pis.radial_clearance_m + self.profile_m[:, None] + np.zeros(g.shape))
@@ -571,9 +574,12 @@ class Simulation:
         land_area = self._land_area_m2
         stribeck = friction.stribeck_number(s.mu_pa_s, u_p, normal_load, land_area,
                                             self.config.piston.skirt_length_m)
-        ext = dynamics.external_force_moment(s.kin, dynamics.gas_force_n(p_cyl,
-                                                                         self.config.engine),
-                                             self.config.engine, self.config.piston, f_f)
+        # The con-rod's side force, F + F_f tan(Phi) (dynamics.external_force_moment's),
+        # with the engine's constants looked up once.
+        area_m2, crankcase_pa, loads = self._external_load_args
+        tan_phi = math.tan(s.kin.conrod_angle_rad)
+        force_n, _ = dynamics.external_load((p_cyl - crankcase_pa) * area_m2,
+                                            s.kin.piston_acceleration_m_s2, tan_phi, *loads)
         e = self._state.e_m
         return StepResult(
             cycle=self.cycle, crank_angle_deg=phi, speed_rpm=float(speed_rpm),
@@ -582,7 +588,7 @@ class Simulation:
             contact_friction_force_n=f_c, power_loss_w=-f_f * u_p,
             moft_m=h_min, max_hydrodynamic_pressure_pa=p_max,
             max_contact_pressure_pa=pc_max, contact_load_n=contact_load,
-            side_force_n=ext.side_force_n, eccentricity_top_m=float(e[0]),
+            side_force_n=force_n + f_f * tan_phi, eccentricity_top_m=float(e[0]),
             eccentricity_bottom_m=float(e[1]),
             tilt_rad=float((e[1] - e[0]) / self.config.piston.skirt_length_m),
             oil_temperature_c=s.oil_temperature_c, viscosity_pa_s=s.mu_pa_s,
@@ -604,22 +610,22 @@ class Simulation:
         steps = self._cycle_steps
         if not steps:
             return
-        phi = np.radians([s.crank_angle_deg for s in steps])
-        x = self.crank.x_m(phi)
-        f = np.array([s.friction_force_n for s in steps])
+        # The steps' scalars as columns: one pass over the StepResults.
+        angle_deg, f, power, moft, e_top, e_bottom, speed = np.array(
+            [(s.crank_angle_deg, s.friction_force_n, s.power_loss_w, s.moft_m,
+              s.eccentricity_top_m, s.eccentricity_bottom_m, s.speed_rpm) for s in steps]).T
+        x = self.crank.x_m(np.radians(angle_deg))
         # Closed trapezoid integral of F_f dx around the cycle (the last step joins the first).
         engine = self.config.engine
         work = friction.friction_work_j(f, x)
         fmep = friction.fmep_pa(f, x, engine.bore_m, engine.stroke_m)
-        moft = np.array([s.moft_m for s in steps])
         # Periodic residual: the eccentricities against the previous cycle at the same
         # crank angles (a cycle that started mid-way compares where both have steps).
-        ecc = {s.crank_angle_deg: (s.eccentricity_top_m, s.eccentricity_bottom_m)
-               for s in steps}
+        ecc = (angle_deg, np.stack([e_top, e_bottom], axis=1))
         residual = float('nan')
         # A cycle that went bad (a failed step, or no positive friction work) is not
         # periodic and is no reference for the next one.
-        mean_power = float(np.mean([s.power_loss_w for s in steps]))
+        mean_power = float(np.mean(power))
         reason = ''
         if self._cycle_failed:
             failed = [s.failure_reason for s in steps if s.failure_reason]
@@ -630,14 +636,15 @@ class Simulation:
         self._cycle_failed = 0
         if reason:
             self._previous_cycle = None
-        common = sorted(set(ecc) & set(self._previous_cycle or ()))
-        if common:
-            diff = [abs(a - b) for phi in common
-                    for a, b in zip(ecc[phi], self._previous_cycle[phi])]
-            residual = max(diff) / self.config.piston.radial_clearance_m
+        if self._previous_cycle is not None:
+            before_deg, e_before = self._previous_cycle
+            _, now, then = np.intersect1d(angle_deg, before_deg, return_indices=True)
+            if now.size:
+                residual = float(np.abs(ecc[1][now] - e_before[then]).max()
+                                 / self.config.piston.radial_clearance_m)
         self._previous_cycle = None if reason else ecc
         self._summary = CycleSummary(
-            cycle=self.cycle, speed_rpm=float(np.mean([s.speed_rpm for s in steps])),
+            cycle=self.cycle, speed_rpm=float(np.mean(speed)),
             fmep_pa=fmep, friction_work_j=work, mean_power_loss_w=mean_power,
             min_moft_m=float(moft.min()),
             min_moft_crank_angle_deg=float(steps[int(np.argmin(moft))].crank_angle_deg),

@@ -185,7 +185,7 @@ def test_band_lu_without_pivoting_solves_a_column_dominant_system(bw):
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize('n_rhs', [2, 11])     # 2: solved column by column
+@pytest.mark.parametrize('n_rhs', [2, 3, 11])  # 2: one sweep for both; 3: column by column
 @pytest.mark.parametrize('bw', [5, 7, 13])    # compiled for constant 5 and 7; 13 generic
 def test_block_solve_equals_one_solve_per_column(bw, n_rhs):
     """The multi-right-hand-side band solve gives each column's single solve, and A X = B."""
@@ -206,6 +206,8 @@ def test_block_solve_equals_one_solve_per_column(bw, n_rhs):
     for r in range(n_rhs):
         col = b[:, r].copy()
         land_kernel._solve(ab, bw, col)
+        if n_rhs < land_kernel.BLOCK_MIN_RHS:   # the same updates in the same order
+            np.testing.assert_array_equal(x[:, r], col)
         np.testing.assert_allclose(x[:, r], col, rtol=1e-14, atol=1e-14 * np.max(np.abs(col)))
     np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-10 * np.max(np.abs(b)))
 
