@@ -56,6 +56,10 @@ SOLVER_NODE_PARAMETERS = (
               description='step the solver in its own process, so that the input '
                           'callbacks and the solver do not share one Python interpreter '
                           'lock (false: in a thread of the node process)'),
+    Parameter('solver_cpu', -1, int, -1, 4095, low_inclusive=True, high_inclusive=True,
+              description='the CPU the solver process runs on alone: it is pinned there and '
+                          'the node to its other CPUs (-1: no pinning, the OS places both); '
+                          'needs solver_process true'),
     Parameter('mcap_path', '', str,
               description='MCAP log of inputs and outputs (empty = no log)'),
     Parameter('mcap_log_inputs', True, bool,

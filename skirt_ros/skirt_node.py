@@ -39,6 +39,7 @@ from skirt_ros.core.compile_kernels import kernels_cached
 from skirt_ros.core.compile_kernels import load_kernels
 from skirt_ros.core.config import ConfigError, oil_name_parameter, PARAMETERS
 from skirt_ros.core.config import resolve_oil, SimConfig, validated_values
+from skirt_ros.cpu_affinity import check_solver_cpu, pin_process
 from skirt_ros.io import messages
 from skirt_ros.io.cdr import read_crank_angle, read_fluid_pressure
 from skirt_ros.io.config_file import default_config_dir
@@ -81,6 +82,7 @@ class SkirtSolverNode(Node):
                 step_deg=self.config.solver.step_deg, max_angle_jump_deg=s['max_angle_jump_deg'],
                 min_speed_rpm=s['min_speed_rpm'], max_speed_rpm=s['max_speed_rpm'],
                 pressure_timeout_s=s['pressure_timeout_s'], max_pressure_pa=s['max_pressure_pa'])
+            node_cpus = check_solver_cpu(s['solver_cpu'], s['solver_process'])
         except ValueError as err:
             raise ConfigError(str(err)) from None
         self.stepper = CrankStepper(stepper_cfg)
@@ -93,8 +95,12 @@ class SkirtSolverNode(Node):
                                                 node_status.STATUS_QOS)
         self._namesakes = 0
         self.queue = StepQueue(s['step_queue_size'], stepper_cfg.steps_per_cycle)
-        self.worker = SolverWorker(self._start_solver(s['solver_process']), self.queue,
-                                   self.sinks, self._on_solver_error)
+        self.worker = SolverWorker(self._start_solver(s['solver_process'], s['solver_cpu']),
+                                   self.queue, self.sinks, self._on_solver_error)
+        if node_cpus is not None:   # after the solver process started: it is not the node's
+            pin_process(set(node_cpus))
+            self.get_logger().info(f'solver process on CPU {s["solver_cpu"]}, the node on '
+                                   f'{", ".join(map(str, node_cpus))}')
         input_qos = QoSProfile(depth=s['input_queue_size'], history=HistoryPolicy.KEEP_LAST,
                                reliability=ReliabilityPolicy.BEST_EFFORT)
         self.crank_sub = self.create_subscription(
@@ -132,14 +138,14 @@ class SkirtSolverNode(Node):
             self.get_logger().warning(line)
         self._publish_status(node_status.READY)
 
-    def _start_solver(self, own_process):
+    def _start_solver(self, own_process, cpu):
         """Build the solver, kernels loaded (or compiled) now, not on the first step."""
         if not kernels_cached():
             self.get_logger().info('compiling the solver kernels once, about 2 min (numba '
                                    'caches them; a colcon build or make setup does it ahead)')
         if own_process:
             try:
-                solver = ProcessSolver(self.config)
+                solver = ProcessSolver(self.config, cpu)
             except SolverProcessError as err:
                 self.sinks.close()
                 raise ConfigError(str(err)) from None

@@ -17,6 +17,7 @@ import signal
 import time
 
 from skirt_ros.core.results import pack_step_result, unpack_step_result
+from skirt_ros.cpu_affinity import NO_CPU, pin_process
 from skirt_ros.stepping import follows_a_gap
 
 # result: StepResult or None (error); summary: CycleSummary of a cycle the step closed;
@@ -153,10 +154,12 @@ class InlineSolver:
         """Nothing to stop."""
 
 
-def _serve(config, conn):
+def _serve(config, conn, cpu=NO_CPU):
     """Child process: build the Simulation, say ready, then answer requests until 'stop'."""
     # The node handles SIGINT and stops this process through the pipe, after its last step.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if cpu != NO_CPU:
+        pin_process({cpu})
     # At the node's own priority: at niceness +5 (session 6) it got 46-50 % of a core
     # beside the node and the engine and solved 55-72 % of the steps at 1000 rpm (30 s
     # trials), against 99 % at 0. Inputs outlast a busy core through the Fast DDS
@@ -197,9 +200,14 @@ class ProcessSolver:
     are sent again.
     """
 
-    def __init__(self, config):
-        """Start the process and wait until its Simulation is built (kernels loaded)."""
+    def __init__(self, config, cpu=NO_CPU):
+        """
+        Start the process and wait until its Simulation is built (kernels loaded).
+
+        cpu: the CPU the process is pinned to (cpu_affinity; NO_CPU: none).
+        """
         self.config = config
+        self.cpu = cpu
         self.restarts = 0
         self.kernel_load_s = 0.0
         self.model_build_s = 0.0        # Simulation.from_config: FE compliance, load basis
@@ -213,7 +221,8 @@ class ProcessSolver:
 
     def _start(self):
         self._conn, child_conn = self._context.Pipe()
-        self._process = self._context.Process(target=_serve, args=(self.config, child_conn),
+        self._process = self._context.Process(target=_serve,
+                                              args=(self.config, child_conn, self.cpu),
                                               name='skirt_solver_process', daemon=True)
         self._process.start()
         child_conn.close()

@@ -203,3 +203,19 @@ def test_the_process_reports_a_load_basis_that_misses_much_of_its_training_defor
     six = Simulation.from_config(cfg.updated({'elastic.load_modes': 6}))
     assert six.compliance.training_error_m < 0.1 * cfg.piston.radial_clearance_m
     assert six.basis_warning == ''
+
+
+def test_the_process_runs_on_the_cpu_it_is_given():
+    # The process pins itself (cpu_affinity.pin_process) and still steps as the thread does.
+    cpu = max(os.sched_getaffinity(0))
+    solver = ProcessSolver(CONFIG, cpu=cpu)
+    try:
+        assert os.sched_getaffinity(solver._process.pid) == {cpu}
+        solver.submit(requests(0, 20))
+        outcomes = solver.collect()
+    finally:
+        solver.close()
+    inline = InlineSolver(Simulation.from_config(CONFIG))
+    inline.submit(requests(0, 20))
+    for a, b in zip(outcomes, inline.collect()):
+        assert same_result(a.result, b.result)
