@@ -22,6 +22,9 @@ def check_solver_cpu(cpu, solver_process):
     if not solver_process:
         raise ValueError(f'solver_cpu = {cpu}: needs solver_process = true (without it '
                          'the solver runs in a thread of the node, on the same CPUs)')
+    if not hasattr(os, 'sched_setaffinity'):
+        raise ValueError(f'solver_cpu = {cpu}: pinning needs Linux (os.sched_setaffinity); '
+                         'use -1')
     allowed = sorted(os.sched_getaffinity(0))
     if cpu not in allowed:
         raise ValueError(f'solver_cpu = {cpu}: must be -1 or one of the CPUs this node may '
