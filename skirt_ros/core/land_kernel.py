@@ -569,15 +569,10 @@ def _film_rhs_block(gt, bb, u, storage_per_s, bdf_coefficient, w_s, w_c, j0, j1,
             c_lo = cf * full_lo - d_lo
             c_m = cf * (full_lo - full_hi) - d_m - st
             c_hi = -cf * full_hi - d_hi
-            if d_left == 0.0 and d_right == 0.0:
-                for k in range(n_x):
-                    uk = uint64(k)
-                    bb[dst + uk] = c_lo * gf[lo + uk] + c_m * gf[mid + uk] + c_hi * gf[hi + uk]
-            else:
-                for k in range(n_x):
-                    uk = uint64(k)
-                    bb[dst + uk] = (c_lo * gf[lo + uk] + c_m * gf[mid + uk] + c_hi * gf[hi + uk]
-                                    - d_left * gf[left + uk] - d_right * gf[right + uk])
+            for k in range(n_x):
+                uk = uint64(k)
+                bb[dst + uk] = (c_lo * gf[lo + uk] + c_m * gf[mid + uk] + c_hi * gf[hi + uk]
+                                - d_left * gf[left + uk] - d_right * gf[right + uk])
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
