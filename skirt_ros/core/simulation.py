@@ -611,9 +611,10 @@ class Simulation:
         if not steps:
             return
         # The steps' scalars as columns: one pass over the StepResults.
-        angle_deg, f, power, moft, e_top, e_bottom, speed = np.array(
+        angle_deg, f, power, moft, e_top, e_bottom, speed, p_max, pc_max = np.array(
             [(s.crank_angle_deg, s.friction_force_n, s.power_loss_w, s.moft_m,
-              s.eccentricity_top_m, s.eccentricity_bottom_m, s.speed_rpm) for s in steps]).T
+              s.eccentricity_top_m, s.eccentricity_bottom_m, s.speed_rpm,
+              s.max_hydrodynamic_pressure_pa, s.max_contact_pressure_pa) for s in steps]).T
         x = self.crank.x_m(np.radians(angle_deg))
         # Closed trapezoid integral of F_f dx around the cycle (the last step joins the first).
         engine = self.config.engine
@@ -647,10 +648,9 @@ class Simulation:
             cycle=self.cycle, speed_rpm=float(np.mean(speed)),
             fmep_pa=fmep, friction_work_j=work, mean_power_loss_w=mean_power,
             min_moft_m=float(moft.min()),
-            min_moft_crank_angle_deg=float(steps[int(np.argmin(moft))].crank_angle_deg),
-            max_hydrodynamic_pressure_pa=float(max(s.max_hydrodynamic_pressure_pa
-                                                   for s in steps)),
-            max_contact_pressure_pa=float(max(s.max_contact_pressure_pa for s in steps)),
+            min_moft_crank_angle_deg=float(angle_deg[np.argmin(moft)]),
+            max_hydrodynamic_pressure_pa=float(p_max.max()),
+            max_contact_pressure_pa=float(pc_max.max()),
             periodic_residual=residual,
             periodic=bool(not reason and residual <= self.config.solver.periodic_tolerance),
             n_steps=len(steps), complete=len(steps) == self.config.solver.steps_per_cycle)
